@@ -1,0 +1,200 @@
+//! From a parsed [`Manifest`] to a checked [`Plan`]: cross-field rules, paths, SI values.
+
+use super::error::ManifestError;
+use super::raw::*;
+use crate::geom::Axis;
+use crate::image::raw::{ByteOrder, SampleType};
+use crate::image::read::ReadOptions;
+use crate::image::segment::Segmentation;
+use crate::pipeline::plan::{
+    FlowDrive, FlowPlan, FlowSolverKind, ImagePlan, Plan, SideCondition,
+};
+use std::path::{Path, PathBuf};
+
+/// Check a manifest read from `file` and build the plan. Relative paths are taken from the
+/// manifest's folder.
+pub fn validate(manifest: &Manifest, file: &Path) -> Result<Plan, ManifestError> {
+    let bad = |message: String| ManifestError::invalid(file, message);
+    if manifest.name.trim().is_empty() {
+        return Err(bad("name: expected a non-empty scene name".into()));
+    }
+    let base = file.parent().map(Path::to_path_buf).unwrap_or_default();
+    let image = validate_image(&manifest.image, &base).map_err(bad)?;
+    let flow = validate_flow(&manifest.flow).map_err(bad)?;
+    Ok(Plan {
+        name: manifest.name.clone(),
+        seed: manifest.seed,
+        source: file.to_path_buf(),
+        image,
+        flow,
+    })
+}
+
+fn resolve(base: &Path, path: &str) -> PathBuf {
+    let p = Path::new(path);
+    if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        base.join(p)
+    }
+}
+
+fn is_raw_name(path: &str) -> bool {
+    let lower = path.to_ascii_lowercase();
+    [".raw", ".raw.gz", ".bin", ".bin.gz"]
+        .iter()
+        .any(|ext| lower.ends_with(ext))
+}
+
+fn validate_image(image: &ImageSection, base: &Path) -> Result<ImagePlan, String> {
+    if image.path.trim().is_empty() {
+        return Err("image.path: expected the image file name".into());
+    }
+    if is_raw_name(&image.path) && image.dims.is_none() {
+        return Err(format!(
+            "image.dims: required for the raw image '{}' (voxels along x y z, x fastest, e.g. [200, 200, 200])",
+            image.path
+        ));
+    }
+    if let Some(dims) = image.dims {
+        if dims.contains(&0) {
+            return Err(format!("image.dims: expected three positive voxel counts, got {dims:?}"));
+        }
+    }
+    if let Some(v) = &image.voxel_size {
+        if v.si <= 0.0 {
+            return Err(format!("image.voxel_size: expected a positive length, got '{}'", v.text));
+        }
+    }
+    let segmentation = match (&image.pore_label, &image.threshold) {
+        (Some(_), Some(_)) => {
+            return Err("image: set either pore_label (segmented images) or threshold (grey images), not both".into())
+        }
+        (Some(label), None) => Segmentation::Label(*label),
+        (None, None) => Segmentation::Label(0.0),
+        (None, Some(t)) => {
+            let pore_below = image.pore_phase == PorePhase::Dark;
+            match t {
+                Threshold::Value(value) => Segmentation::Threshold {
+                    value: *value,
+                    pore_below,
+                },
+                Threshold::Method(ThresholdMethod::Otsu) => Segmentation::Otsu { pore_below },
+            }
+        }
+    };
+    let crop = match &image.crop {
+        None => None,
+        Some(c) => {
+            if c.size.contains(&0) {
+                return Err(format!(
+                    "image.crop.size: expected three positive voxel counts, got {:?}",
+                    c.size
+                ));
+            }
+            if let Some(dims) = image.dims {
+                for a in 0..3 {
+                    if c.origin[a] + c.size[a] > dims[a] {
+                        return Err(format!(
+                            "image.crop: the box from {:?} of size {:?} leaves the image of dims {:?} along {}",
+                            c.origin,
+                            c.size,
+                            dims,
+                            Axis::from_index(a)
+                        ));
+                    }
+                }
+            }
+            Some((c.origin, c.size))
+        }
+    };
+    if image.downsample == 0 {
+        return Err("image.downsample: expected a positive integer factor, got 0".into());
+    }
+    let read = ReadOptions {
+        dims: image.dims,
+        sample: Some(match image.sample_type {
+            SampleTypeName::U8 => SampleType::U8,
+            SampleTypeName::U16 => SampleType::U16,
+            SampleTypeName::F32 => SampleType::F32,
+        }),
+        byte_order: match image.byte_order {
+            ByteOrderName::Little => ByteOrder::Little,
+            ByteOrderName::Big => ByteOrder::Big,
+        },
+        header_bytes: image.header_bytes,
+        voxel_size: image.voxel_size.as_ref().map(|v| v.si),
+    };
+    Ok(ImagePlan {
+        path: resolve(base, &image.path),
+        read,
+        segmentation,
+        crop,
+        downsample: image.downsample,
+    })
+}
+
+fn validate_flow(flow: &FlowSection) -> Result<FlowPlan, String> {
+    let axes = match flow.axis {
+        AxisChoice::X => vec![Axis::X],
+        AxisChoice::Y => vec![Axis::Y],
+        AxisChoice::Z => vec![Axis::Z],
+        AxisChoice::All => Axis::ALL.to_vec(),
+    };
+    let viscosity = flow.fluid.viscosity.si;
+    if viscosity <= 0.0 {
+        return Err(format!(
+            "flow.fluid.viscosity: expected a positive viscosity, got '{}'",
+            flow.fluid.viscosity.text
+        ));
+    }
+    if flow.fluid.density.si <= 0.0 {
+        return Err(format!(
+            "flow.fluid.density: expected a positive density, got '{}'",
+            flow.fluid.density.text
+        ));
+    }
+    let drive = match &flow.body_force {
+        Some(g) => {
+            if g.si <= 0.0 {
+                return Err(format!("flow.body_force: expected a positive pressure gradient, got '{}'", g.text));
+            }
+            FlowDrive::BodyForce(g.si)
+        }
+        None => {
+            if flow.pressure_drop.si <= 0.0 {
+                return Err(format!(
+                    "flow.pressure_drop: expected a positive pressure, got '{}'",
+                    flow.pressure_drop.text
+                ));
+            }
+            FlowDrive::PressureDrop(flow.pressure_drop.si)
+        }
+    };
+    if !(flow.tolerance > 0.0 && flow.tolerance < 1.0) {
+        return Err(format!(
+            "flow.tolerance: expected a relative tolerance between 0 and 1 such as 1e-6, got {}",
+            flow.tolerance
+        ));
+    }
+    if flow.max_iterations == 0 {
+        return Err("flow.max_iterations: expected a positive integer, got 0".into());
+    }
+    Ok(FlowPlan {
+        solver: match flow.solver {
+            FlowSolverName::Native => FlowSolverKind::Native,
+            FlowSolverName::Openfoam => FlowSolverKind::OpenFoam,
+        },
+        axes,
+        drive,
+        sides: match flow.sides {
+            SidesName::Wall => SideCondition::Wall,
+            SidesName::Symmetry => SideCondition::Symmetry,
+            SidesName::Periodic => SideCondition::Periodic,
+        },
+        viscosity,
+        density: flow.fluid.density.si,
+        tolerance: flow.tolerance,
+        max_iterations: flow.max_iterations,
+    })
+}

@@ -1,0 +1,73 @@
+//! The validated run plan: every value in SI, every path resolved, every default filled.
+//!
+//! Built by `manifest` from a manifest file; the pipeline never sees YAML.
+
+use crate::geom::Axis;
+use crate::image::read::ReadOptions;
+use crate::image::segment::Segmentation;
+use std::path::PathBuf;
+
+/// Everything a run needs, checked.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    pub name: String,
+    pub seed: u64,
+    /// The manifest file this plan came from.
+    pub source: PathBuf,
+    pub image: ImagePlan,
+    pub flow: FlowPlan,
+}
+
+/// Which image, how to read it, how to turn it into a pore mask.
+#[derive(Clone, Debug)]
+pub struct ImagePlan {
+    /// Resolved path of the image file.
+    pub path: PathBuf,
+    pub read: ReadOptions,
+    pub segmentation: Segmentation,
+    /// (origin, size) in stored voxels.
+    pub crop: Option<([usize; 3], [usize; 3])>,
+    /// Integer coarsening factor, >= 1.
+    pub downsample: usize,
+}
+
+/// Which flow solver.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FlowSolverKind {
+    Native,
+    OpenFoam,
+}
+
+/// How the flow is driven.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FlowDrive {
+    /// Pressure drop between inlet and outlet faces, Pa.
+    PressureDrop(f64),
+    /// Uniform body force density along the axis on a periodic sample, Pa/m.
+    BodyForce(f64),
+}
+
+/// Boundary condition on the faces parallel to the flow.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SideCondition {
+    Wall,
+    Symmetry,
+    Periodic,
+}
+
+/// The flow problem.
+#[derive(Clone, Debug)]
+pub struct FlowPlan {
+    pub solver: FlowSolverKind,
+    /// One axis, or all three for the diagonal permeabilities.
+    pub axes: Vec<Axis>,
+    pub drive: FlowDrive,
+    pub sides: SideCondition,
+    /// Dynamic viscosity, Pa s.
+    pub viscosity: f64,
+    /// Fluid density, kg/m³.
+    pub density: f64,
+    /// Relative change of flow rate at which the solve is converged.
+    pub tolerance: f64,
+    pub max_iterations: usize,
+}

@@ -1,0 +1,4 @@
+version: 2
+name: berea-crop
+image:
+  path: berea.tif

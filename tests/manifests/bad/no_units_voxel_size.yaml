@@ -1,0 +1,6 @@
+version: 1
+name: berea-crop
+image:
+  path: berea.raw.gz
+  dims: [200, 200, 200]
+  voxel_size: 5.345

@@ -1,0 +1,7 @@
+version: 1
+name: berea-crop
+image:
+  path: berea.raw.gz
+  dims: [200, 200, 200]
+  voxel_size: 5.345 um
+  porelabel: 0

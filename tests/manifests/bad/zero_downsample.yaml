@@ -1,0 +1,6 @@
+version: 1
+name: berea-crop
+image:
+  path: berea.tif
+  voxel_size: 5.345 um
+  downsample: 0

@@ -1,1 +1,53 @@
-fn main() {}
+//! The `poretrap` command line: argument definitions and one call into the library each.
+
+mod cli;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Pore-scale simulation of particle filtration in rocks from microCT images.
+#[derive(Parser, Debug)]
+#[command(name = "poretrap", version, about, long_about = None)]
+struct Cli {
+    /// No progress bars.
+    #[arg(long, short, global = true)]
+    quiet: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Validate a manifest and the image it names; print the resolved plan's summary.
+    Check(cli::check::Args),
+    /// Porosity, connectivity, percolation and percolation diameters of an image.
+    Inspect(cli::inspect::Args),
+    /// Write a synthetic geometry (sphere arrays, ducts, tubes, packs) as a MetaImage.
+    Generate(cli::generate::Args),
+    /// Which external solvers are installed, with versions.
+    Doctor(cli::doctor::Args),
+    /// Print the JSON Schema of the manifest (for editors).
+    Schema,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    poretrap::progress::set_quiet(cli.quiet);
+    let result = match cli.command {
+        Command::Check(a) => cli::check::run(a),
+        Command::Inspect(a) => cli::inspect::run(a),
+        Command::Generate(a) => cli::generate::run(a),
+        Command::Doctor(a) => cli::doctor::run(a),
+        Command::Schema => {
+            println!("{}", poretrap::manifest::json_schema());
+            Ok(ExitCode::SUCCESS)
+        }
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -268,8 +268,7 @@ fn parse_unit(unit: &str) -> Result<(f64, Dimension), String> {
 /// One token: prefix + base unit + optional power.
 fn parse_token(token: &str) -> Result<(f64, Dimension), String> {
     let (symbol, power) = split_power(token)?;
-    let (factor, dim) = lookup_symbol(symbol)
-        .ok_or_else(|| format!("unknown unit '{symbol}'"))?;
+    let (factor, dim) = lookup_symbol(symbol).ok_or_else(|| format!("unknown unit '{symbol}'"))?;
     Ok((
         factor.powi(power),
         [dim[0] * power, dim[1] * power, dim[2] * power],
@@ -369,39 +368,90 @@ mod tests {
 
     #[test]
     fn common_quantities() {
-        assert!(close(parse_quantity("5.345 um", Kind::Length).unwrap(), 5.345e-6));
-        assert!(close(parse_quantity("5.345um", Kind::Length).unwrap(), 5.345e-6));
-        assert!(close(parse_quantity("5.345 µm", Kind::Length).unwrap(), 5.345e-6));
-        assert!(close(parse_quantity("1 mPa s", Kind::Viscosity).unwrap(), 1e-3));
-        assert!(close(parse_quantity("1 cP", Kind::Viscosity).unwrap(), 1e-3));
-        assert!(close(parse_quantity("2650 kg/m3", Kind::Density).unwrap(), 2650.0));
-        assert!(close(parse_quantity("2.65 g/cm3", Kind::Density).unwrap(), 2650.0));
-        assert!(close(parse_quantity("0.1 mm/s", Kind::Velocity).unwrap(), 1e-4));
+        assert!(close(
+            parse_quantity("5.345 um", Kind::Length).unwrap(),
+            5.345e-6
+        ));
+        assert!(close(
+            parse_quantity("5.345um", Kind::Length).unwrap(),
+            5.345e-6
+        ));
+        assert!(close(
+            parse_quantity("5.345 µm", Kind::Length).unwrap(),
+            5.345e-6
+        ));
+        assert!(close(
+            parse_quantity("1 mPa s", Kind::Viscosity).unwrap(),
+            1e-3
+        ));
+        assert!(close(
+            parse_quantity("1 cP", Kind::Viscosity).unwrap(),
+            1e-3
+        ));
+        assert!(close(
+            parse_quantity("2650 kg/m3", Kind::Density).unwrap(),
+            2650.0
+        ));
+        assert!(close(
+            parse_quantity("2.65 g/cm3", Kind::Density).unwrap(),
+            2650.0
+        ));
+        assert!(close(
+            parse_quantity("0.1 mm/s", Kind::Velocity).unwrap(),
+            1e-4
+        ));
         assert!(close(parse_quantity("1 Pa", Kind::Pressure).unwrap(), 1.0));
-        assert!(close(parse_quantity("9.81 m/s^2", Kind::Acceleration).unwrap(), 9.81));
-        assert!(close(parse_quantity("9.81 m/s²", Kind::Acceleration).unwrap(), 9.81));
+        assert!(close(
+            parse_quantity("9.81 m/s^2", Kind::Acceleration).unwrap(),
+            9.81
+        ));
+        assert!(close(
+            parse_quantity("9.81 m/s²", Kind::Acceleration).unwrap(),
+            9.81
+        ));
         assert!(close(parse_quantity("5 MPa", Kind::Modulus).unwrap(), 5e6));
-        assert!(close(parse_quantity("100 mD", Kind::Permeability).unwrap(), 9.869233e-14));
-        assert!(close(parse_quantity("1e3 Pa/m", Kind::PressureGradient).unwrap(), 1e3));
+        assert!(close(
+            parse_quantity("100 mD", Kind::Permeability).unwrap(),
+            9.869233e-14
+        ));
+        assert!(close(
+            parse_quantity("1e3 Pa/m", Kind::PressureGradient).unwrap(),
+            1e3
+        ));
         assert!(close(parse_quantity("2 min", Kind::Time).unwrap(), 120.0));
         assert!(close(parse_quantity("5e-8 s", Kind::Time).unwrap(), 5e-8));
-        assert!(close(parse_quantity("10 %", Kind::Dimensionless).unwrap(), 0.1));
-        assert!(close(parse_quantity("0.01", Kind::Dimensionless).unwrap(), 0.01));
-        assert!(close(parse_quantity("-1.5e-3 m", Kind::Length).unwrap(), -1.5e-3));
+        assert!(close(
+            parse_quantity("10 %", Kind::Dimensionless).unwrap(),
+            0.1
+        ));
+        assert!(close(
+            parse_quantity("0.01", Kind::Dimensionless).unwrap(),
+            0.01
+        ));
+        assert!(close(
+            parse_quantity("-1.5e-3 m", Kind::Length).unwrap(),
+            -1.5e-3
+        ));
     }
 
     #[test]
     fn errors_say_what_was_expected() {
         assert_eq!(
-            parse_quantity("5.345", Kind::Length).unwrap_err().to_string(),
+            parse_quantity("5.345", Kind::Length)
+                .unwrap_err()
+                .to_string(),
             "expected a length such as '5.345 um', got '5.345'"
         );
         assert_eq!(
-            parse_quantity("1 mPa s", Kind::Length).unwrap_err().to_string(),
+            parse_quantity("1 mPa s", Kind::Length)
+                .unwrap_err()
+                .to_string(),
             "expected a length such as '5.345 um', got '1 mPa s', which is a viscosity"
         );
         assert_eq!(
-            parse_quantity("1 furlong", Kind::Length).unwrap_err().to_string(),
+            parse_quantity("1 furlong", Kind::Length)
+                .unwrap_err()
+                .to_string(),
             "expected a length such as '5.345 um', got '1 furlong' (unknown unit 'furlong')"
         );
         assert_eq!(

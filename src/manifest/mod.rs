@@ -54,7 +54,8 @@ pub fn from_path(file: &Path) -> Result<Loaded, ManifestError> {
 
 /// The manifest with every default filled, as YAML (what `plan.yaml` holds).
 pub fn to_yaml(manifest: &Manifest) -> String {
-    let body = serde_yaml::to_string(manifest).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"));
+    let body =
+        serde_yaml::to_string(manifest).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"));
     format!(
         "# Resolved poretrap manifest: every default filled in. Rerunning it reproduces the run.\n{body}"
     )

@@ -31,7 +31,10 @@ pub fn parse_manifest(text: &str, file: &Path) -> Result<Manifest, ManifestError
 /// message rather than a list of unknown keys.
 fn check_version(value: &serde_yaml::Value, file: &Path) -> Result<(), ManifestError> {
     let mapping = value.as_mapping().ok_or_else(|| {
-        ManifestError::invalid(file, "expected a mapping of keys (version, name, image, ...) at the top level")
+        ManifestError::invalid(
+            file,
+            "expected a mapping of keys (version, name, image, ...) at the top level",
+        )
     })?;
     match mapping.get("version") {
         None => Err(ManifestError::invalid(

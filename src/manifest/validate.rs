@@ -6,9 +6,7 @@ use crate::geom::Axis;
 use crate::image::raw::{ByteOrder, SampleType};
 use crate::image::read::ReadOptions;
 use crate::image::segment::Segmentation;
-use crate::pipeline::plan::{
-    FlowDrive, FlowPlan, FlowSolverKind, ImagePlan, Plan, SideCondition,
-};
+use crate::pipeline::plan::{FlowDrive, FlowPlan, FlowSolverKind, ImagePlan, Plan, SideCondition};
 use std::path::{Path, PathBuf};
 
 /// Check a manifest read from `file` and build the plan. Relative paths are taken from the
@@ -58,18 +56,24 @@ fn validate_image(image: &ImageSection, base: &Path) -> Result<ImagePlan, String
     }
     if let Some(dims) = image.dims {
         if dims.contains(&0) {
-            return Err(format!("image.dims: expected three positive voxel counts, got {dims:?}"));
+            return Err(format!(
+                "image.dims: expected three positive voxel counts, got {dims:?}"
+            ));
         }
     }
     if let Some(v) = &image.voxel_size {
         if v.si <= 0.0 {
-            return Err(format!("image.voxel_size: expected a positive length, got '{}'", v.text));
+            return Err(format!(
+                "image.voxel_size: expected a positive length, got '{}'",
+                v.text
+            ));
         }
     }
     let segmentation = match (&image.pore_label, &image.threshold) {
-        (Some(_), Some(_)) => {
-            return Err("image: set either pore_label (segmented images) or threshold (grey images), not both".into())
-        }
+        (Some(_), Some(_)) => return Err(
+            "image: set either pore_label (segmented images) or threshold (grey images), not both"
+                .into(),
+        ),
         (Some(label), None) => Segmentation::Label(*label),
         (None, None) => Segmentation::Label(0.0),
         (None, Some(t)) => {
@@ -157,7 +161,10 @@ fn validate_flow(flow: &FlowSection) -> Result<FlowPlan, String> {
     let drive = match &flow.body_force {
         Some(g) => {
             if g.si <= 0.0 {
-                return Err(format!("flow.body_force: expected a positive pressure gradient, got '{}'", g.text));
+                return Err(format!(
+                    "flow.body_force: expected a positive pressure gradient, got '{}'",
+                    g.text
+                ));
             }
             FlowDrive::BodyForce(g.si)
         }

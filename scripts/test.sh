@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# The test command (README): installs what the tests need when it is missing, then runs them.
+# Run from anywhere; CI calls it through .ci/run on a fresh Debian 12 machine as root.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+log() { printf '[test.sh] %s\n' "$*"; }
+
+# --- System packages the tests use. Installed only when missing (Debian 12, root). -----------
+# Each entry: a command that must exist, and the Debian package that provides it.
+need=()
+want() { command -v "$1" >/dev/null 2>&1 || need+=("$2"); }
+want cc gcc
+want pkg-config pkg-config
+if [ ${#need[@]} -gt 0 ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    log "installing: ${need[*]}"
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${need[@]}"
+  else
+    log "missing ${need[*]} and cannot install them (not root or no apt-get); some tests will skip"
+  fi
+fi
+
+# --- Rust checks and tests. ----------------------------------------------------------------
+log "cargo fmt --check"
+cargo fmt --all -- --check
+log "cargo clippy"
+cargo clippy --all-targets --quiet -- -D warnings
+log "cargo test"
+cargo test --all-targets 2>&1

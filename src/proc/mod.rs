@@ -1,0 +1,4 @@
+//! External programs: finding them on PATH, probing their versions, and (for the solver runs)
+//! supervising them.
+
+pub mod probe;

@@ -2,7 +2,12 @@
 //! (connected clusters, distance transform, percolation, pore sizes) and synthetic geometries.
 //! Pure functions under every file reader.
 
+pub mod error;
+pub mod mhd;
 pub mod raw;
 pub mod read;
+pub mod resample;
 pub mod segment;
+pub mod tiff_stack;
 pub mod voxel;
+pub mod vtk;

@@ -1,7 +1,7 @@
 //! Reads the real segmented microCT images in ../shared/data (Berea, Ketton) and checks their
 //! dims and porosity against the measured values in that folder's README.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use poretrap::image::raw::SampleType;
@@ -10,30 +10,8 @@ use poretrap::image::resample::{crop_mask, downsample_mask};
 use poretrap::image::segment::{segment, Segmentation};
 use poretrap::image::voxel::{PoreMask, VoxelImage};
 
-/// The shared data folder: `$PORETRAP_SHARED_DATA`, else `CARGO_MANIFEST_DIR/../shared/data`,
-/// else `/work/shared/data`; `None` when none exists.
-fn shared_data_dir() -> Option<PathBuf> {
-    let candidates = [
-        std::env::var_os("PORETRAP_SHARED_DATA").map(PathBuf::from),
-        Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data")),
-        Some(PathBuf::from("/work/shared/data")),
-    ];
-    candidates.into_iter().flatten().find(|p| p.is_dir())
-}
-
-/// The data file `rel`, or `None` (with the skip message) when it is absent.
-fn data_file(rel: &str) -> Option<PathBuf> {
-    let Some(dir) = shared_data_dir() else {
-        println!("skipping: ../shared/data not found");
-        return None;
-    };
-    let p = dir.join(rel);
-    if !p.is_file() {
-        println!("skipping: {} not found", p.display());
-        return None;
-    }
-    Some(p)
-}
+mod common;
+use common::data_file;
 
 fn load(path: &Path, opts: &ReadOptions) -> VoxelImage {
     let t = Instant::now();

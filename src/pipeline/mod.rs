@@ -1,5 +1,9 @@
 //! The run pipeline: image → pore space → flow → particles → post-processing, driven by a [`Plan`].
 
+pub mod inspect;
+pub mod load;
+pub mod output;
 pub mod plan;
+pub mod provenance;
 
 pub use plan::Plan;

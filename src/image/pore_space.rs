@@ -233,11 +233,7 @@ mod tests {
     use super::*;
     use crate::geom::{linear, volume};
     use crate::image::distance::pore_distance;
-    use crate::image::pore_size::{pore_size_distribution, PoreSizeOptions, ThicknessMethod};
     use crate::image::synthetic::square_duct;
-    use std::io::Read;
-    use std::path::Path;
-    use std::time::Instant;
 
     #[test]
     fn errors_have_exact_messages() {

@@ -16,8 +16,8 @@ pub struct LoadedMask {
 
 /// Read, crop, segment and downsample as the plan says.
 pub fn load_pore_mask(image: &ImagePlan) -> Result<LoadedMask> {
-    let mut img = read_image(&image.path, &image.read)
-        .with_context(|| format!("reading the image {}", image.path.display()))?;
+    // ImageError names the file already.
+    let mut img = read_image(&image.path, &image.read)?;
     if let Some((origin, size)) = image.crop {
         img = crop_image(&img, origin, size).context("image.crop")?;
     }

@@ -5,6 +5,7 @@ pub mod doctor;
 pub mod geom;
 pub mod image;
 pub mod manifest;
+pub mod native;
 pub mod pipeline;
 pub mod post;
 pub mod proc;

@@ -18,6 +18,8 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Run the pipeline of a manifest and write its results into --out.
+    Run(cli::run::Args),
     /// Validate a manifest and the image it names; print the resolved plan's summary.
     Check(cli::check::Args),
     /// Porosity, connectivity, percolation and percolation diameters of an image.
@@ -34,6 +36,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     poretrap::progress::set_quiet(cli.quiet);
     let result = match cli.command {
+        Command::Run(a) => cli::run::run(a),
         Command::Check(a) => cli::check::run(a),
         Command::Inspect(a) => cli::inspect::run(a),
         Command::Generate(a) => cli::generate::run(a),

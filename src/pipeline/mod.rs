@@ -1,9 +1,11 @@
 //! The run pipeline: image → pore space → flow → particles → post-processing, driven by a [`Plan`].
 
+pub mod flow_stage;
 pub mod inspect;
 pub mod load;
 pub mod output;
 pub mod plan;
 pub mod provenance;
+pub mod run;
 
 pub use plan::Plan;

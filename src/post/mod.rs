@@ -4,3 +4,4 @@ pub mod dbf_analytic;
 pub mod dbf_solver;
 pub mod fit;
 pub mod lambda;
+pub mod vtk_field;

@@ -1,0 +1,3 @@
+//! The built-in solvers: voxel Stokes flow and the Stokes-drag DEM. Pure numerics, no I/O.
+
+pub mod stokes;

@@ -1,0 +1,551 @@
+//! Sparse fluid index and face numbering.
+//!
+//! Only fluid cells are stored, in Morton (Z-order) so that every 2^l x 2^l x 2^l block of the
+//! image is a contiguous range of cells: that gives the multigrid its coarse cells for free and
+//! keeps neighbours close in memory. With a pressure drop, one *ghost* cell per fluid cell of the
+//! last slice is appended beyond the outlet: it carries no pressure unknown, only the outlet face.
+//!
+//! Face numbering: the velocity unknown of component `c` stored at cell `P` is the one on the
+//! *low* `c`-face of `P` (between `P - e_c` and `P`). The inlet face of a first-slice cell and the
+//! outlet face (low face of the ghost) are half control volumes (see `mod.rs`).
+//!
+//! Per cell, one u32 `mask` holds: bit `ACTIVE+c` = the `c`-face is an unknown; bit `HALF+c` =
+//! it is a half control volume; bit `GHOST` = outlet ghost (or dummy) cell; 5 bits at `8+5c` =
+//! twice the diagonal of the viscous operator of that face (every entry is a multiple of 1/2).
+//! Directions are numbered 0:-x 1:+x 2:-y 3:+y 4:-z 5:+z. A face's neighbour face in direction
+//! `d` is the same-component face of `nbr[d]`; it couples iff that face is an unknown.
+
+use super::error::StokesError;
+use super::{Drive, Sides, StokesParams};
+use crate::geom::{linear, Dims};
+use crate::image::voxel::PoreMask;
+
+pub(crate) const NONE: u32 = u32::MAX;
+pub(crate) const ACTIVE: u32 = 0;
+pub(crate) const HALF: u32 = 3;
+pub(crate) const GHOST: u32 = 1 << 6;
+const DIAG_SHIFT: usize = 8;
+#[inline(always)]
+pub(crate) fn active_bit(c: usize) -> u32 {
+    1 << (ACTIVE as usize + c)
+}
+#[inline(always)]
+pub(crate) fn half_bit(c: usize) -> u32 {
+    1 << (HALF as usize + c)
+}
+
+/// Interleave the low 21 bits of i, j, k (x lowest) into a Morton key.
+pub(crate) fn morton(i: usize, j: usize, k: usize) -> u64 {
+    fn spread(v: usize) -> u64 {
+        let mut x = (v as u64) & 0x1f_ffff;
+        x = (x | (x << 32)) & 0x1f00000000ffff;
+        x = (x | (x << 16)) & 0x1f0000ff0000ff;
+        x = (x | (x << 8)) & 0x100f00f00f00f00f;
+        x = (x | (x << 4)) & 0x10c30c30c30c30c3;
+        x = (x | (x << 2)) & 0x1249249249249249;
+        x
+    }
+    spread(i) | (spread(j) << 1) | (spread(k) << 2)
+}
+
+/// The sparse fluid grid of one solve.
+pub(crate) struct Grid {
+    /// Image dims (including buffer slices).
+    pub dims: Dims,
+    pub axis: usize,
+    /// Periodic wrap per direction.
+    #[allow(dead_code)]
+    pub periodic: [bool; 3],
+    /// Pressure drop (inlet/outlet faces, ghosts) rather than periodic body force.
+    pub pressure_drive: bool,
+    /// Cells including ghosts and the dummy (the last, index `n - 1`).
+    pub n: usize,
+    /// Fluid (non-ghost) cells.
+    pub n_fluid: usize,
+    /// Image linear index of each cell (for a ghost: of the last-slice cell it continues).
+    pub lin: Vec<u32>,
+    pub nbr: Vec<[u32; 6]>,
+    pub mask: Vec<u32>,
+    /// Pore voxels of the input that were dropped (not on a percolating path).
+    pub dropped: usize,
+    /// Periodic direction of length 1: the face wraps onto its own cell (no gradient, no flux).
+    pub self_wrap: [bool; 3],
+}
+
+impl Grid {
+    #[inline(always)]
+    pub fn dummy(&self) -> usize {
+        self.n - 1
+    }
+
+    /// Ghost (outlet) cell or the dummy: no pressure unknown.
+    #[inline(always)]
+    pub fn is_ghost(&self, i: usize) -> bool {
+        self.mask[i] & GHOST != 0
+    }
+
+    /// Weight of the axis face of cell `i` in the flow-rate average (0 if not an unknown).
+    #[inline(always)]
+    pub fn axis_weight(&self, i: usize) -> f64 {
+        let m = self.mask[i];
+        let a = self.axis;
+        if m & active_bit(a) == 0 {
+            0.0
+        } else if m & half_bit(a) != 0 {
+            0.5
+        } else {
+            1.0
+        }
+    }
+
+    /// Approximate bytes held by the grid.
+    pub fn bytes(&self) -> usize {
+        self.n * (4 + 24 + 4)
+    }
+
+    /// Twice the viscous diagonal of face `c` of cell `i` (0 if not an unknown).
+    #[inline(always)]
+    pub fn d2(&self, i: usize, c: usize) -> u32 {
+        (self.mask[i] >> (DIAG_SHIFT + 5 * c)) & 31
+    }
+
+    /// Coordinates of cell `i` in the extended grid (a ghost sits at `dims[axis]`).
+    #[inline]
+    pub fn coord(&self, i: usize) -> [usize; 3] {
+        let mut c = crate::geom::unlinear(self.dims, self.lin[i] as usize);
+        if self.is_ghost(i) {
+            c[self.axis] += 1;
+        }
+        c
+    }
+
+    pub fn build(mask: &PoreMask, params: &StokesParams) -> Result<Grid, StokesError> {
+        let dims = mask.dims;
+        let axis = params.axis.index();
+        let pressure_drive = matches!(params.drive, Drive::PressureDrop { .. });
+        let mut periodic = [false; 3];
+        for (t, p) in periodic.iter_mut().enumerate() {
+            *p = if t == axis {
+                !pressure_drive
+            } else {
+                matches!(params.sides, Sides::Periodic)
+            };
+        }
+        let keep = percolating(mask, axis, periodic, pressure_drive)?;
+        let n_pore = mask.pore.iter().filter(|&&p| p).count();
+        let n_keep = keep.iter().filter(|&&p| p).count();
+        let na = dims[axis];
+        let mut ext = dims;
+        if pressure_drive {
+            ext[axis] += 1;
+        }
+        if ext.iter().any(|&d| d > u16::MAX as usize) {
+            return Err(StokesError::InvalidInput(
+                "image too large (> 65535 voxels per side)".into(),
+            ));
+        }
+        // cells: kept fluid + ghosts beyond the outlet
+        let mut cells: Vec<(u64, [u16; 3], u32)> = Vec::with_capacity(n_keep + n_keep / 8);
+        for k in 0..dims[2] {
+            for j in 0..dims[1] {
+                for i in 0..dims[0] {
+                    let l = linear(dims, i, j, k);
+                    if keep[l] {
+                        cells.push((morton(i, j, k), [i as u16, j as u16, k as u16], l as u32));
+                        let c = [i, j, k];
+                        if pressure_drive && c[axis] == na - 1 {
+                            let mut g = c;
+                            g[axis] = na;
+                            cells.push((
+                                morton(g[0], g[1], g[2]),
+                                [g[0] as u16, g[1] as u16, g[2] as u16],
+                                l as u32,
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+        drop(keep);
+        cells.sort_unstable_by_key(|c| c.0);
+        let n = cells.len();
+        if n >= NONE as usize {
+            return Err(StokesError::InvalidInput(
+                "too many fluid voxels for a u32 index".into(),
+            ));
+        }
+        let mut dense = vec![NONE; ext[0] * ext[1] * ext[2]];
+        let mut coord = Vec::with_capacity(n);
+        let mut lin = Vec::with_capacity(n);
+        for (idx, c) in cells.iter().enumerate() {
+            let cc = [c.1[0] as usize, c.1[1] as usize, c.1[2] as usize];
+            dense[linear(ext, cc[0], cc[1], cc[2])] = idx as u32;
+            coord.push(c.1);
+            lin.push(c.2);
+        }
+        drop(cells);
+        let coord = coord;
+        let ghost_of = |cc: [usize; 3]| pressure_drive && cc[axis] == na;
+        // neighbour in direction d of coordinate cc, with wrap; None outside the domain
+        let step = |cc: [usize; 3], d: usize| -> Option<[usize; 3]> {
+            let t = d / 2;
+            let mut o = cc;
+            if d % 2 == 1 {
+                if cc[t] + 1 < ext[t] {
+                    o[t] += 1;
+                } else if periodic[t] {
+                    o[t] = 0;
+                } else {
+                    return None;
+                }
+            } else if cc[t] > 0 {
+                o[t] -= 1;
+            } else if periodic[t] {
+                o[t] = ext[t] - 1;
+            } else {
+                return None;
+            }
+            Some(o)
+        };
+        let at = |o: [usize; 3]| dense[linear(ext, o[0], o[1], o[2])];
+        let mut nbr = vec![[NONE; 6]; n];
+        for idx in 0..n {
+            let cc = [
+                coord[idx][0] as usize,
+                coord[idx][1] as usize,
+                coord[idx][2] as usize,
+            ];
+            let g = ghost_of(cc);
+            for d in 0..6 {
+                if g && d == 2 * axis + 1 {
+                    continue;
+                }
+                if let Some(o) = step(cc, d) {
+                    let q = at(o);
+                    if q != NONE && q as usize != idx {
+                        // a fluid cell never sees a ghost except across +axis
+                        if !g && ghost_of(o) && d != 2 * axis + 1 {
+                            continue;
+                        }
+                        nbr[idx][d] = q;
+                    }
+                }
+            }
+        }
+        // face activity
+        let mut m = vec![0u32; n];
+        for idx in 0..n {
+            let cc = [
+                coord[idx][0] as usize,
+                coord[idx][1] as usize,
+                coord[idx][2] as usize,
+            ];
+            if ghost_of(cc) {
+                m[idx] |= GHOST | active_bit(axis) | half_bit(axis);
+                continue;
+            }
+            for c in 0..3 {
+                let self_wrap = periodic[c] && ext[c] == 1;
+                if nbr[idx][2 * c] != NONE || self_wrap {
+                    m[idx] |= active_bit(c);
+                } else if c == axis && pressure_drive && cc[axis] == 0 {
+                    m[idx] |= active_bit(c) | half_bit(c);
+                }
+            }
+        }
+        let fluid_at = |o: [usize; 3]| -> bool {
+            let q = at(o);
+            q != NONE && !ghost_of(o)
+        };
+        // stencil: neighbour bits and diagonal
+        for idx in 0..n {
+            let cc = [
+                coord[idx][0] as usize,
+                coord[idx][1] as usize,
+                coord[idx][2] as usize,
+            ];
+            for c in 0..3 {
+                if m[idx] & active_bit(c) == 0 {
+                    continue;
+                }
+                let half = m[idx] & half_bit(c) != 0;
+                let mut dg2: u32 = 0; // twice the diagonal
+                for d in 0..6 {
+                    let t = d / 2;
+                    let w2: u32 = if half && t != c { 1 } else { 2 }; // twice the weight
+                    let q = nbr[idx][d];
+                    if q != NONE && m[q as usize] & active_bit(c) != 0 {
+                        dg2 += w2;
+                        continue;
+                    }
+                    let o = step(cc, d);
+                    if o.map(|o| o == cc).unwrap_or(false) {
+                        continue; // periodic wrap onto itself: no contribution
+                    }
+                    if t == c {
+                        // normal direction
+                        let outward =
+                            half && ((d % 2 == 0 && !ghost_of(cc)) || (d % 2 == 1 && ghost_of(cc)));
+                        if !outward {
+                            dg2 += w2; // u = 0 on the solid (or boundary) face a distance h away
+                        }
+                        continue;
+                    }
+                    // transverse
+                    if half {
+                        // inlet/outlet face: a side of the sample or a solid voxel of the slice
+                        if o.is_some() || matches!(params.sides, Sides::Wall | Sides::Periodic) {
+                            dg2 += 2 * w2; // wall half a voxel away
+                        }
+                        continue;
+                    }
+                    match o {
+                        None => {
+                            if t == axis {
+                                dg2 += 2 * w2; // no tangential velocity on inlet/outlet planes
+                            } else {
+                                match params.sides {
+                                    Sides::Wall | Sides::Periodic => dg2 += 2 * w2,
+                                    Sides::Symmetry => {}
+                                }
+                            }
+                        }
+                        Some(o) => {
+                            if q != NONE {
+                                if ghost_of(o) {
+                                    dg2 += 2 * w2; // tangential on the outlet plane
+                                } else {
+                                    dg2 += w2; // neighbour face is a fluid|solid wall face: u_c = 0 there
+                                }
+                            } else {
+                                // X1 = P+d solid; X2 = (P-e_c)+d decides wall face vs. wall at h/2
+                                let pw = step(cc, 2 * c).and_then(|w| step(w, d));
+                                let x2_fluid = pw.map(|x| fluid_at(x)).unwrap_or(false);
+                                if x2_fluid {
+                                    dg2 += w2;
+                                } else {
+                                    dg2 += 2 * w2;
+                                }
+                            }
+                        }
+                    }
+                }
+                if dg2 > 31 {
+                    return Err(StokesError::InvalidInput(
+                        "internal: stencil overflow".into(),
+                    ));
+                }
+                m[idx] |= dg2 << (DIAG_SHIFT + 5 * c);
+            }
+        }
+        let n_fluid = (0..n).filter(|&i| m[i] & GHOST == 0).count();
+        // the dummy cell: index n, no unknowns, every missing neighbour points at it, so that
+        // kernels read a zero instead of branching
+        let dummy = n as u32;
+        for nb in nbr.iter_mut() {
+            for q in nb.iter_mut() {
+                if *q == NONE {
+                    *q = dummy;
+                }
+            }
+        }
+        nbr.push([dummy; 6]);
+        m.push(GHOST);
+        lin.push(0);
+        let n = n + 1;
+        Ok(Grid {
+            dims,
+            axis,
+            periodic,
+            pressure_drive,
+            n,
+            n_fluid,
+            lin,
+            nbr,
+            mask: m,
+            dropped: n_pore - n_keep,
+            self_wrap: [0, 1, 2].map(|c| periodic[c] && ext[c] == 1),
+        })
+    }
+}
+
+/// Pore voxels that lie on a face-connected path carrying flow along `axis`: connected to both
+/// the inlet and the outlet slice (pressure drop), or belonging to a cluster that wraps around
+/// the periodic axis (body force).
+fn percolating(
+    mask: &PoreMask,
+    axis: usize,
+    periodic: [bool; 3],
+    pressure_drive: bool,
+) -> Result<Vec<bool>, StokesError> {
+    let dims = mask.dims;
+    let nv = dims[0] * dims[1] * dims[2];
+    let n_pore = mask.pore.iter().filter(|&&p| p).count();
+    let not_perc = |what: &str| StokesError::NotPercolating {
+        axis: crate::geom::Axis::from_index(axis).name().to_string(),
+        pore: n_pore,
+        what: what.to_string(),
+    };
+    let stride = [1usize, dims[0], dims[0] * dims[1]];
+    // neighbour of linear index l in direction d; returns (index, wrap count along axis)
+    let step = |l: usize, d: usize| -> Option<(usize, i32)> {
+        let t = d / 2;
+        let c = (l / stride[t]) % dims[t];
+        if d % 2 == 1 {
+            if c + 1 < dims[t] {
+                Some((l + stride[t], 0))
+            } else if periodic[t] && dims[t] > 1 {
+                Some((l - c * stride[t], if t == axis { 1 } else { 0 }))
+            } else if periodic[t] && t == axis {
+                Some((l, 1))
+            } else {
+                None
+            }
+        } else if c > 0 {
+            Some((l - stride[t], 0))
+        } else if periodic[t] && dims[t] > 1 {
+            Some((
+                l + (dims[t] - 1) * stride[t],
+                if t == axis { -1 } else { 0 },
+            ))
+        } else if periodic[t] && t == axis {
+            Some((l, -1))
+        } else {
+            None
+        }
+    };
+    let axis_coord = |l: usize| (l / stride[axis]) % dims[axis];
+    if pressure_drive {
+        let flood = |start_slice: usize| -> Vec<bool> {
+            let mut seen = vec![false; nv];
+            let mut stack: Vec<usize> = Vec::new();
+            for l in 0..nv {
+                if mask.pore[l] && axis_coord(l) == start_slice {
+                    seen[l] = true;
+                    stack.push(l);
+                }
+            }
+            while let Some(l) = stack.pop() {
+                for d in 0..6 {
+                    if let Some((q, _)) = step(l, d) {
+                        if mask.pore[q] && !seen[q] {
+                            seen[q] = true;
+                            stack.push(q);
+                        }
+                    }
+                }
+            }
+            seen
+        };
+        let a = flood(0);
+        let b = flood(dims[axis] - 1);
+        let keep: Vec<bool> = a.iter().zip(&b).map(|(x, y)| *x && *y).collect();
+        if !keep.iter().any(|&k| k) {
+            return Err(not_perc("the inlet face to the outlet face"));
+        }
+        Ok(keep)
+    } else {
+        let mut wind = vec![i32::MIN; nv];
+        let mut keep = vec![false; nv];
+        let mut comp: Vec<usize> = Vec::new();
+        let mut stack: Vec<usize> = Vec::new();
+        for s in 0..nv {
+            if !mask.pore[s] || wind[s] != i32::MIN {
+                continue;
+            }
+            comp.clear();
+            wind[s] = 0;
+            stack.push(s);
+            let mut perc = false;
+            while let Some(l) = stack.pop() {
+                comp.push(l);
+                for d in 0..6 {
+                    if let Some((q, dw)) = step(l, d) {
+                        if !mask.pore[q] {
+                            continue;
+                        }
+                        let w = wind[l] + dw;
+                        if wind[q] == i32::MIN {
+                            wind[q] = w;
+                            stack.push(q);
+                        } else if wind[q] != w {
+                            perc = true;
+                        }
+                    }
+                }
+            }
+            if perc {
+                for &l in &comp {
+                    keep[l] = true;
+                }
+            }
+        }
+        if !keep.iter().any(|&k| k) {
+            return Err(not_perc("around the periodic axis"));
+        }
+        Ok(keep)
+    }
+}
+
+#[cfg(test)]
+mod unit {
+    use super::*;
+    use crate::native::stokes::tests::mask_from;
+
+    #[test]
+    fn morton_interleaves() {
+        assert_eq!(morton(1, 0, 0), 1);
+        assert_eq!(morton(0, 1, 0), 2);
+        assert_eq!(morton(0, 0, 1), 4);
+        assert_eq!(morton(3, 3, 3), 63);
+        assert_eq!(morton(2, 0, 0) >> 3, morton(1, 0, 0));
+    }
+
+    #[test]
+    fn faces_ghosts_and_dropped_voxels() {
+        // 4x3x3 open duct along x with one isolated voxel in a corner
+        let mask = mask_from([4, 3, 3], 1.0, |i, j, k| {
+            (j == 1 && k == 1) || (i == 3 && j == 2 && k == 2)
+        });
+        let g = Grid::build(&mask, &StokesParams::default()).unwrap();
+        assert_eq!(g.n_fluid, 4);
+        assert_eq!(g.dropped, 1);
+        assert_eq!(g.n, 4 + 1 + 1); // + outlet ghost + dummy
+        let ghosts = (0..g.n - 1).filter(|&i| g.is_ghost(i)).count();
+        assert_eq!(ghosts, 1);
+        // every x face is an unknown (inlet half, 3 interior, outlet half), no y/z face
+        let ax: usize = (0..g.n).filter(|&i| g.mask[i] & active_bit(0) != 0).count();
+        assert_eq!(ax, 5);
+        let halves = (0..g.n).filter(|&i| g.mask[i] & half_bit(0) != 0).count();
+        assert_eq!(halves, 2);
+        for i in 0..g.n {
+            assert_eq!(g.mask[i] & (active_bit(1) | active_bit(2)), 0);
+        }
+        // a 1x1 tube: every x face sees four walls half a voxel away (diag 4·2) plus the axial part
+        let inner = (0..g.n)
+            .find(|&i| !g.is_ghost(i) && g.mask[i] & half_bit(0) == 0)
+            .unwrap();
+        assert_eq!(g.d2(inner, 0), 2 * (8 + 2));
+    }
+
+    #[test]
+    fn periodic_winding_detects_percolation() {
+        // a closed ring that touches both x faces but does not wrap: not percolating
+        let mask = mask_from([6, 6, 1], 1.0, |i, j, _| {
+            (j == 1 && i >= 1 && i <= 4)
+                || (j == 4 && i >= 1 && i <= 4)
+                || ((i == 1 || i == 4) && j >= 1 && j <= 4)
+        });
+        let p = StokesParams {
+            drive: Drive::BodyForce { pa_per_m: 1.0 },
+            ..Default::default()
+        };
+        assert!(matches!(
+            Grid::build(&mask, &p),
+            Err(StokesError::NotPercolating { .. })
+        ));
+        // a straight channel through the periodic face percolates
+        let mask = mask_from([6, 6, 1], 1.0, |_, j, _| j == 2);
+        assert!(Grid::build(&mask, &p).is_ok());
+    }
+}

@@ -1,0 +1,171 @@
+//! `poretrap run`: the whole pipeline for a plan, writing plan.yaml, results.json,
+//! provenance.json, tables/ and vtk/ into the output folder.
+
+use super::flow_stage::{permeability, solve_flow, summary, FlowSummary, Permeability};
+use super::load::load_pore_mask;
+use super::output::{write_atomic, write_json};
+use super::plan::Plan;
+use super::provenance::{hash_file, host_name, Provenance};
+use crate::image::pore_space::{PerAxis, PoreSpace};
+use crate::image::voxel::PoreMask;
+use crate::native::stokes::FluidField;
+use crate::post::vtk_field::{to_vti_bytes, voxel_field, CellArray};
+use crate::progress::Stage;
+use anyhow::{bail, Context, Result};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Where and how to write a run.
+pub struct RunOptions {
+    pub out: PathBuf,
+    /// The resolved manifest text (plan.yaml).
+    pub plan_yaml: String,
+    /// The command line, for provenance.
+    pub command: Vec<String>,
+}
+
+/// results.json.
+#[derive(Debug, Serialize)]
+pub struct RunResults {
+    pub name: String,
+    pub porosity: f64,
+    /// Connected porosity along the first flow axis.
+    pub connected_porosity: f64,
+    pub percolation_diameter_m: PerAxis<Option<f64>>,
+    /// Along the first flow axis.
+    pub permeability: Permeability,
+    /// Every solved axis.
+    pub permeability_by_axis: Vec<Permeability>,
+    pub flow: Vec<FlowSummary>,
+    pub timings_s: Timings,
+}
+
+#[derive(Debug, Default, Serialize)]
+pub struct Timings {
+    pub load: f64,
+    pub pore_space: f64,
+    pub flow: f64,
+    pub output: f64,
+    pub total: f64,
+}
+
+/// Run `plan` and write its outputs; returns the results.
+pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
+    let start = Instant::now();
+    let started_unix_s = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    let out = &options.out;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("creating the output folder {}", out.display()))?;
+    write_atomic(&out.join("plan.yaml"), options.plan_yaml.as_bytes())?;
+    let mut timings = Timings::default();
+
+    let stage = Stage::start("reading the image");
+    let loaded = load_pore_mask(&plan.image)?;
+    timings.load = stage.finish();
+    if !loaded.voxel_size_known {
+        bail!(
+            "{}: image.voxel_size: the image file does not state a voxel size; set it in the manifest (e.g. '5.345 um')",
+            plan.source.display()
+        );
+    }
+    let mask = loaded.mask;
+
+    let mut fields = Vec::new();
+    let mut first_space: Option<(f64, f64, PerAxis<Option<f64>>)> = None;
+    for &axis in &plan.flow.axes {
+        let stage = Stage::start(&format!("pore space along {axis}"));
+        let space = PoreSpace::analyse(&mask, axis)
+            .with_context(|| format!("{}: flow.axis", plan.source.display()))?;
+        timings.pore_space += stage.finish();
+        if first_space.is_none() {
+            let s = space.summary();
+            first_space = Some((s.porosity, s.connected_porosity, s.percolation_diameter_m));
+        }
+        let t = Instant::now();
+        let field = solve_flow(&space.fluid, &plan.flow, axis)?;
+        timings.flow += t.elapsed().as_secs_f64();
+        fields.push((field, space.fluid));
+    }
+    let (porosity, connected_porosity, percolation_diameter_m) =
+        first_space.context("flow.axis: no axis to solve")?;
+
+    let t = Instant::now();
+    for (field, fluid) in &fields {
+        write_flow_outputs(out, field, fluid)?;
+    }
+    let fields: Vec<FluidField> = fields.into_iter().map(|(f, _)| f).collect();
+    let results = RunResults {
+        name: plan.name.clone(),
+        porosity,
+        connected_porosity,
+        percolation_diameter_m,
+        permeability: permeability(&fields[0]),
+        permeability_by_axis: fields.iter().map(permeability).collect(),
+        flow: fields.iter().map(summary).collect(),
+        timings_s: Timings {
+            output: t.elapsed().as_secs_f64(),
+            total: start.elapsed().as_secs_f64(),
+            ..timings
+        },
+    };
+    write_json(&out.join("results.json"), &results)?;
+    let provenance = Provenance {
+        poretrap_version: env!("CARGO_PKG_VERSION"),
+        command: options.command.clone(),
+        inputs: vec![hash_file(&plan.image.path)?],
+        seed: plan.seed,
+        host: host_name(),
+        threads: rayon::current_num_threads(),
+        started_unix_s,
+        wall_time_s: start.elapsed().as_secs_f64(),
+    };
+    write_json(&out.join("provenance.json"), &provenance)?;
+    Ok(results)
+}
+
+/// vtk/flow_<axis>.vti (velocity at voxel centres, pressure, fluid mask) and
+/// tables/flow_convergence_<axis>.csv.
+fn write_flow_outputs(out: &Path, field: &FluidField, fluid: &PoreMask) -> Result<()> {
+    let axis = field.axis;
+    let velocity: Vec<f32> = field.cell_velocity().into_iter().flatten().collect();
+    let pressure = field.pressure_dense();
+    let fluid: Vec<f32> = fluid.pore.iter().map(|&p| f32::from(u8::from(p))).collect();
+    let vtk = voxel_field(
+        field.dims,
+        field.voxel_size,
+        &format!("poretrap Stokes flow along {axis}: U in m/s, p in Pa"),
+        vec![
+            CellArray {
+                name: "U".into(),
+                components: 3,
+                values: velocity,
+            },
+            CellArray {
+                name: "p".into(),
+                components: 1,
+                values: pressure,
+            },
+            CellArray {
+                name: "fluid".into(),
+                components: 1,
+                values: fluid,
+            },
+        ],
+    );
+    let bytes = to_vti_bytes(vtk).context("encoding the flow field as .vti")?;
+    write_atomic(&out.join("vtk").join(format!("flow_{axis}.vti")), &bytes)?;
+    let mut csv = String::from("iteration,relative_residual\n");
+    for (i, r) in field.residual_history.iter().enumerate() {
+        csv.push_str(&format!("{},{r:e}\n", i + 1));
+    }
+    write_atomic(
+        &out.join("tables")
+            .join(format!("flow_convergence_{axis}.csv")),
+        csv.as_bytes(),
+    )?;
+    Ok(())
+}

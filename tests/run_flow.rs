@@ -1,0 +1,91 @@
+//! `poretrap run` end to end on small scenes: outputs, results.json keys, and k against an
+//! exact reference (Zick & Homsy 1982 for a simple-cubic sphere array, PHYSICS.md §2).
+
+use std::path::Path;
+use std::process::Command;
+
+fn poretrap(dir: &Path, args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_poretrap"))
+        .args(args)
+        .arg("--quiet")
+        .current_dir(dir)
+        .output()
+        .expect("run poretrap");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn sc_cell_through_the_whole_pipeline_matches_zick_and_homsy() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (ok, _, err) = poretrap(
+        d,
+        &[
+            "generate", "sc-array", "--solid-fraction", "0.125", "--cell-voxels", "24",
+            "--cells", "1", "--voxel-size", "10 um", "--out", "sc.mhd",
+        ],
+    );
+    assert!(ok, "{err}");
+    std::fs::write(
+        d.join("m.yaml"),
+        "version: 1\nname: sc\nimage: { path: sc.mhd }\nflow:\n  sides: symmetry\n  pressure_drop: 0.5 Pa\n",
+    )
+    .unwrap();
+    let (ok, out, err) = poretrap(d, &["run", "m.yaml", "--out", "run"]);
+    assert!(ok, "{out}\n{err}");
+    for f in ["plan.yaml", "results.json", "provenance.json", "vtk/flow_x.vti", "tables/flow_convergence_x.csv"] {
+        assert!(d.join("run").join(f).is_file(), "missing {f}");
+    }
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("run/results.json")).unwrap()).unwrap();
+    assert_eq!(r["permeability"]["axis"], "x");
+    let k = r["permeability"]["k_m2"].as_f64().unwrap();
+    let k_md = r["permeability"]["k_mD"].as_f64().unwrap();
+    assert!((k_md * 9.869233e-16 / k - 1.0).abs() < 1e-12);
+    // k = 2a²/(9cK), K(0.125) = 4.292, a = (3c/4π)^(1/3) L, L = 24 voxels of 10 µm.
+    let c: f64 = 0.125;
+    let a = (3.0 * c / (4.0 * std::f64::consts::PI)).cbrt() * 24.0 * 10e-6;
+    let k_zh = 2.0 * a * a / (9.0 * c * 4.292);
+    assert!((k / k_zh - 1.0).abs() < 0.03, "k {k:e} vs Zick & Homsy {k_zh:e}");
+    assert_eq!(r["flow"][0]["converged"], true);
+    // plan.yaml reruns: every default is written out.
+    let plan = std::fs::read_to_string(d.join("run/plan.yaml")).unwrap();
+    for key in ["tolerance:", "max_iterations:", "viscosity: 1 mPa s", "sides: symmetry", "seed: 1"] {
+        assert!(plan.contains(key), "plan.yaml lacks {key}:\n{plan}");
+    }
+    let (ok, _, err) = poretrap(d, &["run", "run/plan.yaml", "--out", "rerun"]);
+    assert!(ok, "rerun of plan.yaml: {err}");
+    let r2: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("rerun/results.json")).unwrap()).unwrap();
+    assert_eq!(r2["permeability"]["k_m2"], r["permeability"]["k_m2"]);
+}
+
+#[test]
+fn a_run_that_cannot_start_writes_no_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A solid slab at x = 5 blocks flow along x.
+    let mut bytes = vec![0u8; 1000];
+    for k in 0..10 {
+        for j in 0..10 {
+            bytes[5 + 10 * (j + 10 * k)] = 1;
+        }
+    }
+    std::fs::write(d.join("slab.raw"), bytes).unwrap();
+    std::fs::write(
+        d.join("m.yaml"),
+        "version: 1\nname: slab\nimage: { path: slab.raw, dims: [10, 10, 10], voxel_size: 2 um }\n",
+    )
+    .unwrap();
+    let (ok, _, err) = poretrap(d, &["run", "m.yaml", "--out", "run"]);
+    assert!(!ok);
+    assert!(
+        err.starts_with("error: m.yaml: flow.axis: pore space does not percolate along x:"),
+        "{err}"
+    );
+    assert!(!d.join("run/results.json").exists());
+}

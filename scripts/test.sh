@@ -10,8 +10,10 @@ log() { printf '[test.sh] %s\n' "$*"; }
 # Each entry: a command that must exist, and the Debian package that provides it.
 need=()
 want() { command -v "$1" >/dev/null 2>&1 || need+=("$2"); }
+want_file() { [ -e "$1" ] || need+=("$2"); }
 want cc gcc
 want pkg-config pkg-config
+want_file /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf fonts-dejavu-core   # plot labels
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     log "installing: ${need[*]}"

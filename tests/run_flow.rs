@@ -25,8 +25,18 @@ fn sc_cell_through_the_whole_pipeline_matches_zick_and_homsy() {
     let (ok, _, err) = poretrap(
         d,
         &[
-            "generate", "sc-array", "--solid-fraction", "0.125", "--cell-voxels", "24",
-            "--cells", "1", "--voxel-size", "10 um", "--out", "sc.mhd",
+            "generate",
+            "sc-array",
+            "--solid-fraction",
+            "0.125",
+            "--cell-voxels",
+            "24",
+            "--cells",
+            "1",
+            "--voxel-size",
+            "10 um",
+            "--out",
+            "sc.mhd",
         ],
     );
     assert!(ok, "{err}");
@@ -37,11 +47,18 @@ fn sc_cell_through_the_whole_pipeline_matches_zick_and_homsy() {
     .unwrap();
     let (ok, out, err) = poretrap(d, &["run", "m.yaml", "--out", "run"]);
     assert!(ok, "{out}\n{err}");
-    for f in ["plan.yaml", "results.json", "provenance.json", "vtk/flow_x.vti", "tables/flow_convergence_x.csv"] {
+    for f in [
+        "plan.yaml",
+        "results.json",
+        "provenance.json",
+        "vtk/flow_x.vti",
+        "tables/flow_convergence_x.csv",
+    ] {
         assert!(d.join("run").join(f).is_file(), "missing {f}");
     }
     let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(d.join("run/results.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(d.join("run/results.json")).unwrap())
+            .unwrap();
     assert_eq!(r["permeability"]["axis"], "x");
     let k = r["permeability"]["k_m2"].as_f64().unwrap();
     let k_md = r["permeability"]["k_mD"].as_f64().unwrap();
@@ -50,17 +67,27 @@ fn sc_cell_through_the_whole_pipeline_matches_zick_and_homsy() {
     let c: f64 = 0.125;
     let a = (3.0 * c / (4.0 * std::f64::consts::PI)).cbrt() * 24.0 * 10e-6;
     let k_zh = 2.0 * a * a / (9.0 * c * 4.292);
-    assert!((k / k_zh - 1.0).abs() < 0.03, "k {k:e} vs Zick & Homsy {k_zh:e}");
+    assert!(
+        (k / k_zh - 1.0).abs() < 0.03,
+        "k {k:e} vs Zick & Homsy {k_zh:e}"
+    );
     assert_eq!(r["flow"][0]["converged"], true);
     // plan.yaml reruns: every default is written out.
     let plan = std::fs::read_to_string(d.join("run/plan.yaml")).unwrap();
-    for key in ["tolerance:", "max_iterations:", "viscosity: 1 mPa s", "sides: symmetry", "seed: 1"] {
+    for key in [
+        "tolerance:",
+        "max_iterations:",
+        "viscosity: 1 mPa s",
+        "sides: symmetry",
+        "seed: 1",
+    ] {
         assert!(plan.contains(key), "plan.yaml lacks {key}:\n{plan}");
     }
     let (ok, _, err) = poretrap(d, &["run", "run/plan.yaml", "--out", "rerun"]);
     assert!(ok, "rerun of plan.yaml: {err}");
     let r2: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(d.join("rerun/results.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(d.join("rerun/results.json")).unwrap())
+            .unwrap();
     assert_eq!(r2["permeability"]["k_m2"], r["permeability"]["k_m2"]);
 }
 

@@ -4,4 +4,5 @@ pub mod dbf_analytic;
 pub mod dbf_solver;
 pub mod fit;
 pub mod lambda;
+pub mod plots;
 pub mod vtk_field;

@@ -14,6 +14,8 @@ want_file() { [ -e "$1" ] || need+=("$2"); }
 want cc gcc
 want pkg-config pkg-config
 want_file /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf fonts-dejavu-core   # plot labels
+want simpleFoam openfoam       # external flow path (../shared/SOLVERS.md)
+want mpirun openmpi-bin        # decomposed OpenFOAM runs
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     log "installing: ${need[*]}"

@@ -2,9 +2,11 @@
 //! deep-bed filtration coefficient λ(σ) and the damage coefficient β.
 
 pub mod doctor;
+pub mod foam;
 pub mod geom;
 pub mod image;
 pub mod manifest;
+pub mod mesh;
 pub mod native;
 pub mod pipeline;
 pub mod post;

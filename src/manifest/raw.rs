@@ -252,6 +252,16 @@ pub struct FlowSection {
     /// Give up (with an error) after this many solver iterations. Default 20000.
     #[serde(default = "default_max_iterations")]
     pub max_iterations: usize,
+    /// MPI ranks for OpenFOAM (decomposePar + mpirun). Default 1 (serial).
+    #[serde(default = "default_processes")]
+    pub processes: usize,
+    /// Folder holding OpenFOAM's programs (default: found on PATH).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub openfoam_dir: Option<String>,
+}
+
+fn default_processes() -> usize {
+    1
 }
 
 impl Default for FlowSection {
@@ -265,6 +275,8 @@ impl Default for FlowSection {
             fluid: FluidSection::default(),
             tolerance: default_tolerance(),
             max_iterations: default_max_iterations(),
+            processes: default_processes(),
+            openfoam_dir: None,
         }
     }
 }

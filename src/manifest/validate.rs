@@ -18,7 +18,7 @@ pub fn validate(manifest: &Manifest, file: &Path) -> Result<Plan, ManifestError>
     }
     let base = file.parent().map(Path::to_path_buf).unwrap_or_default();
     let image = validate_image(&manifest.image, &base).map_err(bad)?;
-    let flow = validate_flow(&manifest.flow).map_err(bad)?;
+    let flow = validate_flow(&manifest.flow, &base).map_err(bad)?;
     Ok(Plan {
         name: manifest.name.clone(),
         seed: manifest.seed,
@@ -138,7 +138,7 @@ fn validate_image(image: &ImageSection, base: &Path) -> Result<ImagePlan, String
     })
 }
 
-fn validate_flow(flow: &FlowSection) -> Result<FlowPlan, String> {
+fn validate_flow(flow: &FlowSection, base: &Path) -> Result<FlowPlan, String> {
     let axes = match flow.axis {
         AxisChoice::X => vec![Axis::X],
         AxisChoice::Y => vec![Axis::Y],
@@ -187,6 +187,17 @@ fn validate_flow(flow: &FlowSection) -> Result<FlowPlan, String> {
     if flow.max_iterations == 0 {
         return Err("flow.max_iterations: expected a positive integer, got 0".into());
     }
+    if flow.processes == 0 {
+        return Err("flow.processes: expected a positive number of MPI ranks, got 0".into());
+    }
+    if flow.solver == FlowSolverName::Openfoam {
+        if flow.sides == SidesName::Periodic {
+            return Err("flow.sides: periodic sides are not available with solver openfoam (the voxel case has wall or symmetry sides); use wall or symmetry, or solver native".into());
+        }
+        if flow.body_force.is_some() {
+            return Err("flow.body_force: the OpenFOAM route is driven by a pressure drop; remove body_force or use solver native".into());
+        }
+    }
     Ok(FlowPlan {
         solver: match flow.solver {
             FlowSolverName::Native => FlowSolverKind::Native,
@@ -203,5 +214,7 @@ fn validate_flow(flow: &FlowSection) -> Result<FlowPlan, String> {
         density: flow.fluid.density.si,
         tolerance: flow.tolerance,
         max_iterations: flow.max_iterations,
+        processes: flow.processes,
+        openfoam_dir: flow.openfoam_dir.as_deref().map(|d| resolve(base, d)),
     })
 }

@@ -1,12 +1,18 @@
-//! Stage 2: the clean-bed flow along each requested axis with the native Stokes solver.
+//! Stage 2: the clean-bed flow along each requested axis, with the native Stokes solver or
+//! OpenFOAM's simpleFoam on the voxel hex mesh; both give the same [`FlowOutcome`].
 
 use super::plan::{FlowDrive, FlowPlan, FlowSolverKind, SideCondition};
-use crate::geom::Axis;
+use crate::foam::case::{write_case, CaseSpec};
+use crate::foam::run::{run_case, Openfoam, RunOptions};
+use crate::geom::{volume, Axis};
 use crate::image::voxel::PoreMask;
+use crate::mesh::voxel_hex;
 use crate::native::stokes::{self, Drive, FluidField, Sides, StokesParams};
+use crate::proc::supervise::Cancel;
 use crate::progress::Stage;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
+use std::path::Path;
 
 /// 1 mD in m².
 pub const MILLIDARCY_M2: f64 = 9.869233e-16;
@@ -20,27 +26,56 @@ pub struct Permeability {
     pub k_md: f64,
 }
 
+impl Permeability {
+    pub fn new(axis: Axis, k_m2: f64) -> Self {
+        Permeability {
+            axis,
+            k_m2,
+            k_md: k_m2 / MILLIDARCY_M2,
+        }
+    }
+}
+
 /// What a flow solve reports besides k.
 #[derive(Clone, Debug, Serialize)]
 pub struct FlowSummary {
     pub axis: Axis,
+    /// "native" or "openfoam".
     pub solver: &'static str,
     pub flow_rate_m3_s: f64,
-    pub mean_pore_velocity_m_s: f64,
+    /// Superficial velocity Q/A over the bulk cross-section, m/s.
     pub darcy_velocity_m_s: f64,
     pub fluid_voxels: usize,
-    /// Pore voxels of the cluster not on any through-flow path, dropped by the solver.
-    pub dropped_voxels: usize,
     pub iterations: usize,
     pub converged: bool,
-    /// True relative residual ‖b − Kx‖/‖b‖ of the returned field.
-    pub final_residual: f64,
-    pub bytes_per_fluid_voxel: f64,
-    pub setup_s: f64,
-    pub solve_s: f64,
+    /// Native only: true relative residual ‖b − Kx‖/‖b‖ of the returned field.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub final_residual: Option<f64>,
+    /// Native only: solver memory per fluid voxel, bytes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bytes_per_fluid_voxel: Option<f64>,
+    /// OpenFOAM only: the case folder, rerunnable by hand with its Allrun.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub case_dir: Option<String>,
+    /// Wall time of the solve including meshing, s.
+    pub time_s: f64,
 }
 
-/// The solver parameters for one axis of a flow plan.
+/// A solved flow, whichever solver produced it.
+pub struct FlowOutcome {
+    pub permeability: Permeability,
+    pub summary: FlowSummary,
+    pub dims: [usize; 3],
+    pub voxel_size: f64,
+    /// Velocity at voxel centres, m/s, x fastest; zero in solid.
+    pub cell_velocity: Vec<[f32; 3]>,
+    /// Pressure at voxel centres, Pa (native only).
+    pub pressure: Option<Vec<f32>>,
+    /// Per-iteration convergence measure (native: relative residual).
+    pub residual_history: Vec<f64>,
+}
+
+/// The native solver's parameters for one axis of a flow plan.
 pub fn stokes_params(flow: &FlowPlan, axis: Axis) -> StokesParams {
     StokesParams {
         axis,
@@ -60,11 +95,22 @@ pub fn stokes_params(flow: &FlowPlan, axis: Axis) -> StokesParams {
     }
 }
 
-/// Solve the flow through `fluid` (the percolating cluster along `axis`).
-pub fn solve_flow(fluid: &PoreMask, flow: &FlowPlan, axis: Axis) -> Result<FluidField> {
-    if flow.solver == FlowSolverKind::OpenFoam {
-        bail!("flow.solver: openfoam is not available in this build yet; use `solver: native`");
+/// Solve the flow through `fluid` (the percolating cluster along `axis`); external cases go
+/// under `cases_dir`.
+pub fn solve_flow(
+    fluid: &PoreMask,
+    flow: &FlowPlan,
+    axis: Axis,
+    cases_dir: &Path,
+) -> Result<FlowOutcome> {
+    match flow.solver {
+        FlowSolverKind::Native => solve_native(fluid, flow, axis).map(|f| outcome_of_native(&f)),
+        FlowSolverKind::OpenFoam => solve_openfoam(fluid, flow, axis, cases_dir),
     }
+}
+
+/// The native solve itself (also the coupling loop's flow solver).
+pub fn solve_native(fluid: &PoreMask, flow: &FlowPlan, axis: Axis) -> Result<FluidField> {
     let params = stokes_params(flow, axis);
     let stage = Stage::start(&format!("Stokes flow along {axis}"));
     let field = stokes::solve(fluid, &params, None, &mut |p| {
@@ -87,28 +133,121 @@ pub fn solve_flow(fluid: &PoreMask, flow: &FlowPlan, axis: Axis) -> Result<Fluid
     Ok(field)
 }
 
-pub fn permeability(field: &FluidField) -> Permeability {
-    Permeability {
-        axis: field.axis,
-        k_m2: field.permeability_m2,
-        k_md: field.permeability_m2 / MILLIDARCY_M2,
+fn outcome_of_native(field: &FluidField) -> FlowOutcome {
+    FlowOutcome {
+        permeability: Permeability::new(field.axis, field.permeability_m2),
+        summary: FlowSummary {
+            axis: field.axis,
+            solver: "native",
+            flow_rate_m3_s: field.flow_rate_m3_s,
+            darcy_velocity_m_s: field.darcy_velocity,
+            fluid_voxels: field.fluid_voxels,
+            iterations: field.iterations,
+            converged: field.converged,
+            final_residual: Some(field.final_residual),
+            bytes_per_fluid_voxel: Some(field.bytes_per_fluid_voxel),
+            case_dir: None,
+            time_s: field.time_s,
+        },
+        dims: field.dims,
+        voxel_size: field.voxel_size,
+        cell_velocity: field.cell_velocity(),
+        pressure: Some(field.pressure_dense()),
+        residual_history: field.residual_history.clone(),
     }
 }
 
-pub fn summary(field: &FluidField) -> FlowSummary {
-    FlowSummary {
-        axis: field.axis,
-        solver: "native",
-        flow_rate_m3_s: field.flow_rate_m3_s,
-        mean_pore_velocity_m_s: field.mean_pore_velocity,
-        darcy_velocity_m_s: field.darcy_velocity,
-        fluid_voxels: field.fluid_voxels,
-        dropped_voxels: field.dropped_voxels,
-        iterations: field.iterations,
-        converged: field.converged,
-        final_residual: field.final_residual,
-        bytes_per_fluid_voxel: field.bytes_per_fluid_voxel,
-        setup_s: field.setup_s,
-        solve_s: field.solve_s,
+fn solve_openfoam(
+    fluid: &PoreMask,
+    flow: &FlowPlan,
+    axis: Axis,
+    cases_dir: &Path,
+) -> Result<FlowOutcome> {
+    let FlowDrive::PressureDrop(pressure_drop) = flow.drive else {
+        bail!("flow.body_force: the OpenFOAM route is driven by a pressure drop");
+    };
+    let foam = Openfoam::locate(flow.openfoam_dir.as_deref(), None, flow.processes > 1)?;
+    let spec = CaseSpec {
+        axis,
+        pressure_drop,
+        viscosity: flow.viscosity,
+        density: flow.density,
+        sides: match flow.sides {
+            SideCondition::Wall => voxel_hex::SideCondition::Wall,
+            SideCondition::Symmetry => voxel_hex::SideCondition::Symmetry,
+            SideCondition::Periodic => {
+                bail!("flow.sides: periodic is not available with solver openfoam")
+            }
+        },
+        processes: flow.processes,
+        wm_project_dir: foam.wm_project_dir.clone(),
+        ..CaseSpec::default()
+    };
+    let dir = cases_dir.join(format!("openfoam_{axis}"));
+    let case = write_case(&dir, fluid, &spec)
+        .with_context(|| format!("writing the OpenFOAM case {}", dir.display()))?;
+    let stage = Stage::start(&format!("OpenFOAM simpleFoam along {axis}"));
+    let start = std::time::Instant::now();
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .context("starting the process supervisor")?;
+    // Ctrl-C kills the solver's whole process group and keeps the case.
+    let cancel = {
+        let _inside = runtime.enter();
+        Cancel::on_ctrl_c()
+    };
+    let mut progress = |p: &crate::foam::run::Progress| {
+        if p.iteration % 10 == 0 {
+            stage.note(&format!(
+                "iteration {}, Q = {:.6e} m3/s",
+                p.iteration, p.flow_rate
+            ));
+        }
+    };
+    let result = runtime.block_on(run_case(
+        &foam,
+        &case,
+        RunOptions {
+            progress: Some(&mut progress),
+            ..RunOptions::default()
+        },
+        &cancel,
+    ))?;
+    stage.finish();
+    if !result.stagnated {
+        bail!(
+            "flow (OpenFOAM, axis {axis}): the flow rate did not stagnate within {} iterations; the case is kept in {}",
+            result.iterations,
+            dir.display()
+        );
     }
+    let area = volume(fluid.dims) as f64 / fluid.dims[axis.index()] as f64
+        * fluid.voxel_size
+        * fluid.voxel_size;
+    Ok(FlowOutcome {
+        permeability: Permeability::new(axis, result.permeability),
+        summary: FlowSummary {
+            axis,
+            solver: "openfoam",
+            flow_rate_m3_s: result.flow_rate,
+            darcy_velocity_m_s: result.flow_rate / area,
+            fluid_voxels: result.mesh.cells,
+            iterations: result.iterations as usize,
+            converged: result.stagnated,
+            final_residual: None,
+            bytes_per_fluid_voxel: None,
+            case_dir: Some(dir.display().to_string()),
+            time_s: start.elapsed().as_secs_f64(),
+        },
+        dims: fluid.dims,
+        voxel_size: fluid.voxel_size,
+        cell_velocity: result
+            .velocity
+            .iter()
+            .map(|v| [v[0] as f32, v[1] as f32, v[2] as f32])
+            .collect(),
+        pressure: None,
+        residual_history: Vec::new(),
+    })
 }

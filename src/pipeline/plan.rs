@@ -70,4 +70,8 @@ pub struct FlowPlan {
     /// Relative change of flow rate at which the solve is converged.
     pub tolerance: f64,
     pub max_iterations: usize,
+    /// MPI ranks of an OpenFOAM run.
+    pub processes: usize,
+    /// Where OpenFOAM's programs are (None: PATH).
+    pub openfoam_dir: Option<PathBuf>,
 }

@@ -1,14 +1,13 @@
 //! `poretrap run`: the whole pipeline for a plan, writing plan.yaml, results.json,
 //! provenance.json, tables/ and vtk/ into the output folder.
 
-use super::flow_stage::{permeability, solve_flow, summary, FlowSummary, Permeability};
+use super::flow_stage::{solve_flow, FlowOutcome, FlowSummary, Permeability};
 use super::load::load_pore_mask;
 use super::output::{write_atomic, write_json};
 use super::plan::Plan;
 use super::provenance::{hash_file, host_name, Provenance};
 use crate::image::pore_space::{PerAxis, PoreSpace};
 use crate::image::voxel::PoreMask;
-use crate::native::stokes::FluidField;
 use crate::post::vtk_field::{to_vti_bytes, voxel_field, CellArray};
 use crate::progress::Stage;
 use anyhow::{bail, Context, Result};
@@ -86,7 +85,7 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
             first_space = Some((s.porosity, s.connected_porosity, s.percolation_diameter_m));
         }
         let t = Instant::now();
-        let field = solve_flow(&space.fluid, &plan.flow, axis)?;
+        let field = solve_flow(&space.fluid, &plan.flow, axis, &out.join("cases"))?;
         timings.flow += t.elapsed().as_secs_f64();
         fields.push((field, space.fluid));
     }
@@ -97,15 +96,15 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
     for (field, fluid) in &fields {
         write_flow_outputs(out, field, fluid)?;
     }
-    let fields: Vec<FluidField> = fields.into_iter().map(|(f, _)| f).collect();
+    let fields: Vec<FlowOutcome> = fields.into_iter().map(|(f, _)| f).collect();
     let results = RunResults {
         name: plan.name.clone(),
         porosity,
         connected_porosity,
         percolation_diameter_m,
-        permeability: permeability(&fields[0]),
-        permeability_by_axis: fields.iter().map(permeability).collect(),
-        flow: fields.iter().map(summary).collect(),
+        permeability: fields[0].permeability.clone(),
+        permeability_by_axis: fields.iter().map(|f| f.permeability.clone()).collect(),
+        flow: fields.iter().map(|f| f.summary.clone()).collect(),
         timings_s: Timings {
             output: t.elapsed().as_secs_f64(),
             total: start.elapsed().as_secs_f64(),
@@ -129,43 +128,43 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
 
 /// vtk/flow_<axis>.vti (velocity at voxel centres, pressure, fluid mask) and
 /// tables/flow_convergence_<axis>.csv.
-fn write_flow_outputs(out: &Path, field: &FluidField, fluid: &PoreMask) -> Result<()> {
-    let axis = field.axis;
-    let velocity: Vec<f32> = field.cell_velocity().into_iter().flatten().collect();
-    let pressure = field.pressure_dense();
-    let fluid: Vec<f32> = fluid.pore.iter().map(|&p| f32::from(u8::from(p))).collect();
-    let vtk = voxel_field(
-        field.dims,
-        field.voxel_size,
-        &format!("poretrap Stokes flow along {axis}: U in m/s, p in Pa"),
-        vec![
-            CellArray {
-                name: "U".into(),
-                components: 3,
-                values: velocity,
-            },
-            CellArray {
-                name: "p".into(),
-                components: 1,
-                values: pressure,
-            },
-            CellArray {
-                name: "fluid".into(),
-                components: 1,
-                values: fluid,
-            },
-        ],
+fn write_flow_outputs(out: &Path, field: &FlowOutcome, fluid: &PoreMask) -> Result<()> {
+    let axis = field.summary.axis;
+    let velocity: Vec<f32> = field.cell_velocity.iter().flatten().copied().collect();
+    let mut arrays = vec![CellArray {
+        name: "U".into(),
+        components: 3,
+        values: velocity,
+    }];
+    if let Some(p) = &field.pressure {
+        arrays.push(CellArray {
+            name: "p".into(),
+            components: 1,
+            values: p.clone(),
+        });
+    }
+    arrays.push(CellArray {
+        name: "fluid".into(),
+        components: 1,
+        values: fluid.pore.iter().map(|&p| f32::from(u8::from(p))).collect(),
+    });
+    let title = format!(
+        "poretrap {} flow along {axis}: U in m/s, p in Pa, fluid = percolating pore voxels",
+        field.summary.solver
     );
+    let vtk = voxel_field(field.dims, field.voxel_size, &title, arrays);
     let bytes = to_vti_bytes(vtk).context("encoding the flow field as .vti")?;
     write_atomic(&out.join("vtk").join(format!("flow_{axis}.vti")), &bytes)?;
-    let mut csv = String::from("iteration,relative_residual\n");
-    for (i, r) in field.residual_history.iter().enumerate() {
-        csv.push_str(&format!("{},{r:e}\n", i + 1));
+    if !field.residual_history.is_empty() {
+        let mut csv = String::from("iteration,relative_residual\n");
+        for (i, r) in field.residual_history.iter().enumerate() {
+            csv.push_str(&format!("{},{r:e}\n", i + 1));
+        }
+        write_atomic(
+            &out.join("tables")
+                .join(format!("flow_convergence_{axis}.csv")),
+            csv.as_bytes(),
+        )?;
     }
-    write_atomic(
-        &out.join("tables")
-            .join(format!("flow_convergence_{axis}.csv")),
-        csv.as_bytes(),
-    )?;
     Ok(())
 }

@@ -2,3 +2,4 @@
 //! supervising them.
 
 pub mod probe;
+pub mod supervise;

@@ -1,0 +1,232 @@
+//! Reading a finished case back: the outlet flow rate (surfaceFieldValue output or the solver
+//! log), the ASCII `U` field mapped onto the voxel grid, and the Darcy permeability.
+
+use std::path::{Path, PathBuf};
+
+use crate::geom::{volume, Dims, Vec3};
+
+#[derive(Debug, thiserror::Error)]
+pub enum ResultsError {
+    #[error("cannot read {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Parse { path: PathBuf, message: String },
+}
+
+fn parse_err(path: &Path, message: impl Into<String>) -> ResultsError {
+    ResultsError::Parse {
+        path: path.to_path_buf(),
+        message: message.into(),
+    }
+}
+
+fn read(path: &Path) -> Result<String, ResultsError> {
+    std::fs::read_to_string(path).map_err(|source| ResultsError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Darcy permeability k = ν Q L / (A Δp_kin), m² (PHYSICS.md §2), with ν in m²/s, Q in m³/s,
+/// L the sample length and A its bulk cross-section (pore and grain), Δp_kin = Δp/ρ in m²/s².
+pub fn permeability(nu: f64, flow_rate: f64, length: f64, bulk_area: f64, dp_kin: f64) -> f64 {
+    nu * flow_rate * length / (bulk_area * dp_kin)
+}
+
+/// (time or iteration, value) rows of a surfaceFieldValue.dat; '#' lines are comments.
+pub fn parse_field_value_dat(path: &Path, text: &str) -> Result<Vec<(f64, f64)>, ResultsError> {
+    let mut rows = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let mut it = line.split_whitespace();
+        let parse = |t: Option<&str>| t.and_then(|t| t.parse::<f64>().ok());
+        match (parse(it.next()), parse(it.next())) {
+            (Some(t), Some(v)) => rows.push((t, v)),
+            _ => return Err(parse_err(path, format!("line {}: not `time value`", n + 1))),
+        }
+    }
+    Ok(rows)
+}
+
+/// The outlet flow rate Q (m³/s) in the case: the last row of the newest
+/// `postProcessing/flowRatePatch(name=outlet)/<time>/surfaceFieldValue.dat` (written by the
+/// postProcess step), else of the in-run `postProcessing/outletFlowRate/<time>/...`.
+pub fn read_flow_rate(case_dir: &Path) -> Result<f64, ResultsError> {
+    for fo in ["flowRatePatch(name=outlet)", "outletFlowRate"] {
+        let dir = case_dir.join("postProcessing").join(fo);
+        let Some(file) = newest_time_dir(&dir).map(|t| t.join("surfaceFieldValue.dat")) else {
+            continue;
+        };
+        if !file.exists() {
+            continue;
+        }
+        let rows = parse_field_value_dat(&file, &read(&file)?)?;
+        if let Some(&(_, q)) = rows.last() {
+            return Ok(q);
+        }
+    }
+    Err(parse_err(
+        &case_dir.join("postProcessing"),
+        "no flow rate written (flowRatePatch(name=outlet) or outletFlowRate)",
+    ))
+}
+
+/// The numerically largest time directory inside `dir`.
+pub fn newest_time_dir(dir: &Path) -> Option<PathBuf> {
+    std::fs::read_dir(dir)
+        .ok()?
+        .filter_map(Result::ok)
+        .filter_map(|e| {
+            let t: f64 = e.file_name().to_str()?.parse().ok()?;
+            e.file_type().ok()?.is_dir().then(|| (t, e.path()))
+        })
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, p)| p)
+}
+
+/// A flow rate printed by the outletFlowRate function object in the solver log
+/// (`    sum(outlet) of phi = 3.3e-17`).
+pub fn flow_rate_in_log_line(line: &str) -> Option<f64> {
+    let rest = line.trim_start().strip_prefix("sum(outlet) of phi =")?;
+    rest.trim().parse().ok()
+}
+
+/// The iteration a solver log line starts (`Time = 12`).
+pub fn iteration_in_log_line(line: &str) -> Option<u64> {
+    line.strip_prefix("Time = ")?.trim().parse().ok()
+}
+
+/// The last flow rate printed in a solver log.
+pub fn flow_rate_from_log(text: &str) -> Option<f64> {
+    text.lines().rev().find_map(flow_rate_in_log_line)
+}
+
+/// The internalField of an ASCII volVectorField file (`uniform (a b c)` needs `n_cells`).
+pub fn parse_vector_field(
+    path: &Path,
+    text: &str,
+    n_cells: usize,
+) -> Result<Vec<Vec3>, ResultsError> {
+    let start = text
+        .find("internalField")
+        .ok_or_else(|| parse_err(path, "no internalField"))?;
+    let rest = text[start + "internalField".len()..].trim_start();
+    if let Some(u) = rest.strip_prefix("uniform") {
+        let v = parse_vectors(path, u, 1)?;
+        return Ok(vec![v[0]; n_cells]);
+    }
+    let rest = rest
+        .strip_prefix("nonuniform")
+        .ok_or_else(|| parse_err(path, "internalField is neither uniform nor nonuniform"))?
+        .trim_start();
+    let rest = rest
+        .strip_prefix("List<vector>")
+        .ok_or_else(|| parse_err(path, "internalField is not a List<vector> (binary format?)"))?
+        .trim_start();
+    let digits = rest
+        .find(|c: char| !c.is_ascii_digit())
+        .unwrap_or(rest.len());
+    let n: usize = rest[..digits]
+        .parse()
+        .map_err(|_| parse_err(path, "no list size after List<vector>"))?;
+    if n != n_cells {
+        return Err(parse_err(
+            path,
+            format!("{n} cell values, but the mesh of this case has {n_cells} cells"),
+        ));
+    }
+    let body = rest[digits..].trim_start();
+    let body = body
+        .strip_prefix('(')
+        .ok_or_else(|| parse_err(path, "no '(' after the list size"))?;
+    parse_vectors(path, body, n)
+}
+
+/// `n` vectors `(x y z)` from the start of `text`.
+fn parse_vectors(path: &Path, text: &str, n: usize) -> Result<Vec<Vec3>, ResultsError> {
+    let mut out = Vec::with_capacity(n);
+    let mut rest = text;
+    while out.len() < n {
+        let open = rest.find('(').ok_or_else(|| {
+            parse_err(
+                path,
+                format!("list ends after {} of {n} vectors", out.len()),
+            )
+        })?;
+        let close = rest[open..]
+            .find(')')
+            .map(|c| c + open)
+            .ok_or_else(|| parse_err(path, "unclosed vector"))?;
+        let mut v = [0.0; 3];
+        let mut parts = rest[open + 1..close].split_whitespace();
+        for c in &mut v {
+            *c = parts
+                .next()
+                .and_then(|t| t.parse().ok())
+                .ok_or_else(|| parse_err(path, format!("bad vector {}", &rest[open..=close])))?;
+        }
+        out.push(v);
+        rest = &rest[close + 1..];
+    }
+    Ok(out)
+}
+
+/// Read `<case>/<time>/U` for a mesh of `n_cells` cells.
+pub fn read_vector_field(path: &Path, n_cells: usize) -> Result<Vec<Vec3>, ResultsError> {
+    parse_vector_field(path, &read(path)?, n_cells)
+}
+
+/// Cell values onto the voxel grid: cell c is voxel `cells[c]`; voxels that are not cells get
+/// zero (grain, or pore that carries no flow).
+pub fn to_voxels(dims: Dims, cells: &[usize], values: &[Vec3]) -> Vec<Vec3> {
+    let mut grid = vec![[0.0; 3]; volume(dims)];
+    for (&voxel, v) in cells.iter().zip(values) {
+        grid[voxel] = *v;
+    }
+    grid
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vector_fields_in_both_list_layouts() {
+        let p = Path::new("U");
+        let multi = "FoamFile{}\ndimensions [0 1 -1 0 0 0 0];\n\ninternalField   nonuniform List<vector> \n3\n(\n(1 2 3)\n(4e-07 -5 6)\n(0 0 0)\n)\n;\nboundaryField { inlet { value uniform (9 9 9); } }";
+        let v = parse_vector_field(p, multi, 3).unwrap();
+        assert_eq!(v, vec![[1.0, 2.0, 3.0], [4e-7, -5.0, 6.0], [0.0; 3]]);
+        let compact = "internalField   nonuniform List<vector> 2((1 2 3) (4 5 6));";
+        assert_eq!(
+            parse_vector_field(p, compact, 2).unwrap()[1],
+            [4.0, 5.0, 6.0]
+        );
+        let uniform = "internalField   uniform (0 0 1);";
+        assert_eq!(
+            parse_vector_field(p, uniform, 2).unwrap(),
+            vec![[0.0, 0.0, 1.0]; 2]
+        );
+        assert!(parse_vector_field(p, multi, 4).is_err());
+    }
+
+    #[test]
+    fn flow_rates_from_dat_and_log() {
+        let dat = "# Region type : patch outlet\n# Time            \tsum(phi)\n1                 \t3.00e-17\n2                 \t3.32e-17\n";
+        let rows = parse_field_value_dat(Path::new("x"), dat).unwrap();
+        assert_eq!(rows, vec![(1.0, 3.0e-17), (2.0, 3.32e-17)]);
+        let log = "Time = 6\nsurfaceFieldValue outletFlowRate write:\n    sum(outlet) of phi = 3.324325847e-17\n\nEnd\n";
+        assert_eq!(flow_rate_from_log(log), Some(3.324325847e-17));
+        assert_eq!(iteration_in_log_line("Time = 6"), Some(6));
+        let grid = to_voxels([2, 2, 1], &[1, 3], &[[1.0, 0.0, 0.0], [2.0, 0.0, 0.0]]);
+        assert_eq!(grid[3], [2.0, 0.0, 0.0]);
+        assert_eq!(grid[0], [0.0; 3]);
+        // Plane channel check of the formula: k = nu Q L / (A dp_kin).
+        assert!((permeability(1e-6, 2.0, 3.0, 4.0, 5.0) - 3e-7).abs() < 1e-20);
+    }
+}

@@ -1,0 +1,535 @@
+//! Running a rendered voxel case: blockMesh, the fluid cellSet, subsetMesh, checkMesh, simpleFoam
+//! (serial, or decomposePar + mpirun + reconstructPar) stopped on flow-rate stagnation, and
+//! postProcess flowRatePatch; then the flow rate, permeability and velocity read back.
+
+use std::ffi::{OsStr, OsString};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use crate::foam::case::{FoamCase, Stagnation, DEBIAN_WM_PROJECT_DIR};
+use crate::foam::results::{self, ResultsError};
+use crate::geom::Vec3;
+use crate::proc::probe::find_on_path;
+use crate::proc::supervise::{Cancel, LineAction, ProcessBuilder, ProcessError};
+
+/// The programs a voxel flow run needs.
+pub const PROGRAMS: &[&str] = &[
+    "blockMesh",
+    "subsetMesh",
+    "checkMesh",
+    "simpleFoam",
+    "postProcess",
+];
+
+/// Extra programs of a parallel run.
+pub const PARALLEL_PROGRAMS: &[&str] = &["decomposePar", "reconstructPar", "mpirun"];
+
+/// Environment Open MPI needs to run as root (harmless otherwise).
+pub const MPI_ROOT_ENV: [(&str, &str); 2] = [
+    ("OMPI_ALLOW_RUN_AS_ROOT", "1"),
+    ("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1"),
+];
+
+#[derive(Debug, thiserror::Error)]
+pub enum FoamError {
+    #[error("OpenFOAM not found: {program} is not {where_}; install Debian's openfoam package (apt-get install --no-install-recommends openfoam) or set flow.openfoam_dir")]
+    NotFound { program: String, where_: String },
+    #[error("mpirun is not {where_} (flow.processes > 1 needs it); install Debian's openmpi-bin package (apt-get install --no-install-recommends openmpi-bin) or set flow.processes: 1")]
+    NoMpi { where_: String },
+    #[error("OpenFOAM's etc/ not found (looked for {looked}/etc/controlDict); set WM_PROJECT_DIR (Debian: {DEBIAN_WM_PROJECT_DIR})")]
+    NoProjectDir { looked: String },
+    #[error("{step} failed; the case is kept in {}\n{source}", case.display())]
+    Step {
+        step: String,
+        case: PathBuf,
+        #[source]
+        source: Box<ProcessError>,
+    },
+    #[error("checkMesh rejected the mesh of {} ({summary}); see {}/log.checkMesh", case.display(), case.display())]
+    BadMesh {
+        case: PathBuf,
+        summary: CheckMeshSummary,
+    },
+    #[error("the outlet flow rate is {flow_rate}: no flow through {} (see log.simpleFoam)", case.display())]
+    NoFlow { case: PathBuf, flow_rate: f64 },
+    #[error("reading the results of {}: {source}", case.display())]
+    Results {
+        case: PathBuf,
+        #[source]
+        source: ResultsError,
+    },
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+/// Where the OpenFOAM executables are and the WM_PROJECT_DIR they need.
+#[derive(Clone, Debug)]
+pub struct Openfoam {
+    /// Directory holding the executables (all found there).
+    pub bin_dir: PathBuf,
+    pub wm_project_dir: PathBuf,
+}
+
+impl Openfoam {
+    /// Find every program of [`PROGRAMS`] (and [`PARALLEL_PROGRAMS`] when `parallel`) in
+    /// `openfoam_dir` (flow.openfoam_dir: the folder of the executables) or on `path_var`
+    /// (default: PATH). WM_PROJECT_DIR comes from the environment, else Debian's place.
+    pub fn locate(
+        openfoam_dir: Option<&Path>,
+        path_var: Option<&OsStr>,
+        parallel: bool,
+    ) -> Result<Self, FoamError> {
+        let search: OsString = match openfoam_dir {
+            Some(d) => d.as_os_str().to_os_string(),
+            None => path_var
+                .map(OsStr::to_os_string)
+                .or_else(|| std::env::var_os("PATH"))
+                .unwrap_or_default(),
+        };
+        let where_ = match openfoam_dir {
+            Some(d) => format!("in {}", d.display()),
+            None => "on PATH".to_string(),
+        };
+        let mut bin_dir = None;
+        let needed = PROGRAMS
+            .iter()
+            .chain(if parallel { PARALLEL_PROGRAMS } else { &[] });
+        // simpleFoam first: it is the one users know the package by.
+        for program in std::iter::once(&"simpleFoam").chain(needed) {
+            // mpirun comes from Open MPI, not from the OpenFOAM folder.
+            let found = if *program == "mpirun" {
+                find_on_path(program, path_var)
+            } else {
+                find_on_path(program, Some(&search))
+            };
+            match found {
+                Some(p) if *program == "simpleFoam" => bin_dir = p.parent().map(Path::to_path_buf),
+                Some(_) => {}
+                None if *program == "mpirun" => {
+                    let where_ = "on PATH".to_string();
+                    return Err(FoamError::NoMpi { where_ });
+                }
+                None => {
+                    return Err(FoamError::NotFound {
+                        program: program.to_string(),
+                        where_,
+                    })
+                }
+            }
+        }
+        let wm = std::env::var_os("WM_PROJECT_DIR")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| PathBuf::from(DEBIAN_WM_PROJECT_DIR));
+        if !wm.join("etc/controlDict").is_file() {
+            return Err(FoamError::NoProjectDir {
+                looked: wm.display().to_string(),
+            });
+        }
+        Ok(Openfoam {
+            bin_dir: bin_dir.unwrap_or_default(),
+            wm_project_dir: wm,
+        })
+    }
+
+    /// A step of `case`: `program args` run in the case folder, logging to `log.<step>`.
+    pub fn step(&self, case: &Path, program: &str, step: &str) -> ProcessBuilder {
+        let exe = if program == "mpirun" {
+            find_on_path("mpirun", None).unwrap_or_else(|| self.bin_dir.join("mpirun"))
+        } else {
+            self.bin_dir.join(program)
+        };
+        ProcessBuilder::new(exe)
+            .env("WM_PROJECT_DIR", &self.wm_project_dir)
+            .cwd(case)
+            .log_file(case.join(format!("log.{step}")))
+    }
+}
+
+/// Progress of the solver, from its log.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Progress {
+    pub iteration: u64,
+    /// Outlet flow rate at that iteration, m³/s.
+    pub flow_rate: f64,
+}
+
+/// How the steps are run.
+pub struct RunOptions<'a> {
+    /// Timeout of each meshing and post-processing step (default 10 min).
+    pub step_timeout: Duration,
+    /// Timeout of the solver (default: none; the iteration cap bounds it).
+    pub solver_timeout: Option<Duration>,
+    /// Called for every solver iteration.
+    pub progress: Option<&'a mut (dyn FnMut(&Progress) + Send)>,
+}
+
+impl Default for RunOptions<'_> {
+    fn default() -> Self {
+        RunOptions {
+            step_timeout: Duration::from_secs(600),
+            solver_timeout: None,
+            progress: None,
+        }
+    }
+}
+
+/// checkMesh's verdict and the numbers poretrap reports.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CheckMeshSummary {
+    pub cells: usize,
+    pub faces: usize,
+    pub max_non_orthogonality: f64,
+    pub ok: bool,
+    /// "Failed N mesh checks." when not ok.
+    pub verdict: String,
+}
+
+impl std::fmt::Display for CheckMeshSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} cells, {} faces, max non-orthogonality {}, {}",
+            self.cells, self.faces, self.max_non_orthogonality, self.verdict
+        )
+    }
+}
+
+/// Parse the summary of a checkMesh log.
+pub fn parse_check_mesh(log: &str) -> CheckMeshSummary {
+    let mut s = CheckMeshSummary::default();
+    for line in log.lines() {
+        let t = line.trim();
+        let value = |key: &str| -> Option<usize> { t.strip_prefix(key)?.trim().parse().ok() };
+        if let Some(v) = value("cells:") {
+            s.cells = v;
+        } else if let Some(v) = value("faces:") {
+            s.faces = v;
+        } else if let Some(rest) = t.strip_prefix("Mesh non-orthogonality Max:") {
+            if let Some(v) = rest.split_whitespace().next().and_then(|v| v.parse().ok()) {
+                s.max_non_orthogonality = v;
+            }
+        } else if t == "Mesh OK." {
+            s.ok = true;
+            s.verdict = t.to_string();
+        } else if t.starts_with("Failed ") && t.ends_with("mesh checks.") {
+            s.ok = false;
+            s.verdict = t.to_string();
+        }
+    }
+    if s.verdict.is_empty() {
+        s.verdict = "no verdict in the log".to_string();
+    }
+    s
+}
+
+/// Stagnation of the outlet flow rate, fed one iteration at a time.
+#[derive(Clone, Debug)]
+pub struct StagnationWatch {
+    rule: Stagnation,
+    history: Vec<f64>,
+}
+
+impl StagnationWatch {
+    pub fn new(rule: Stagnation) -> Self {
+        StagnationWatch {
+            rule,
+            history: Vec::new(),
+        }
+    }
+
+    /// Record the flow rate of the next iteration; true once the rule is met.
+    pub fn push(&mut self, q: f64) -> bool {
+        self.history.push(q);
+        let n = self.history.len();
+        let w = self.rule.window;
+        if n < self.rule.min_iterations.max(w + 1) || !q.is_finite() || q == 0.0 {
+            return false;
+        }
+        (q - self.history[n - 1 - w]).abs() <= self.rule.rel_tol * q.abs()
+    }
+
+    pub fn iterations(&self) -> usize {
+        self.history.len()
+    }
+}
+
+/// What a finished run gives back.
+#[derive(Clone, Debug)]
+pub struct FlowResult {
+    /// Outlet flow rate Q, m³/s.
+    pub flow_rate: f64,
+    /// k = ν Q L / (A Δp_kin), m².
+    pub permeability: f64,
+    /// Solver iterations run.
+    pub iterations: u64,
+    /// False when the solver ran to the iteration cap without meeting the stagnation rule.
+    pub stagnated: bool,
+    pub mesh: CheckMeshSummary,
+    /// Velocity at the voxel centres (cell centres), m/s, x-fastest; zero outside the fluid.
+    pub velocity: Vec<Vec3>,
+    /// Wall time of each step.
+    pub timings: Vec<(String, Duration)>,
+}
+
+/// Run every step of `case`. On any failure the case folder is left as it is for inspection.
+pub async fn run_case(
+    foam: &Openfoam,
+    case: &FoamCase,
+    mut opts: RunOptions<'_>,
+    cancel: &Cancel,
+) -> Result<FlowResult, FoamError> {
+    let dir = case.dir.as_path();
+    let mut timings = Vec::new();
+    let step_err = |step: &str, source: ProcessError| FoamError::Step {
+        step: step.to_string(),
+        case: dir.to_path_buf(),
+        source: Box::new(source),
+    };
+    let t = opts.step_timeout;
+
+    let run = |p: ProcessBuilder, step: &'static str| async move {
+        p.timeout(t)
+            .run(cancel)
+            .await
+            .map(|f| (step.to_string(), f.elapsed))
+    };
+
+    clean_outputs(dir)?;
+    timings.push(
+        run(foam.step(dir, "blockMesh", "blockMesh"), "blockMesh")
+            .await
+            .map_err(|e| step_err("blockMesh", e))?,
+    );
+    // blockMesh clears constant/polyMesh (sets included), so the cellSet is copied in after it.
+    let sets = dir.join("constant/polyMesh/sets");
+    io(std::fs::create_dir_all(&sets), &sets)?;
+    io(
+        std::fs::copy(dir.join("constant/fluidCells"), sets.join("fluid")).map(|_| ()),
+        &sets.join("fluid"),
+    )?;
+    timings.push(
+        run(
+            foam.step(dir, "subsetMesh", "subsetMesh").args([
+                "fluid",
+                "-patch",
+                "grains",
+                "-overwrite",
+            ]),
+            "subsetMesh",
+        )
+        .await
+        .map_err(|e| step_err("subsetMesh", e))?,
+    );
+    reset_initial_fields(dir)?;
+    timings.push(
+        run(foam.step(dir, "checkMesh", "checkMesh"), "checkMesh")
+            .await
+            .map_err(|e| step_err("checkMesh", e))?,
+    );
+    let log = dir.join("log.checkMesh");
+    let mesh = parse_check_mesh(&io(std::fs::read_to_string(&log), &log)?);
+    if !mesh.ok || mesh.cells != case.cells.len() {
+        return Err(FoamError::BadMesh {
+            case: dir.to_path_buf(),
+            summary: mesh,
+        });
+    }
+
+    let parallel = case.spec.processes > 1;
+    if parallel {
+        timings.push(
+            run(
+                foam.step(dir, "decomposePar", "decomposePar").arg("-force"),
+                "decomposePar",
+            )
+            .await
+            .map_err(|e| step_err("decomposePar", e))?,
+        );
+    }
+    let mut solver = foam.step(dir, "simpleFoam", "simpleFoam");
+    if parallel {
+        solver = foam.step(dir, "mpirun", "simpleFoam");
+        for (k, v) in MPI_ROOT_ENV {
+            solver = solver.env(k, v);
+        }
+        solver = solver.args([
+            "-np",
+            &case.spec.processes.to_string(),
+            "simpleFoam",
+            "-parallel",
+        ]);
+    }
+    if let Some(st) = opts.solver_timeout {
+        solver = solver.timeout(st);
+    }
+    let mut watch = StagnationWatch::new(case.spec.stagnation);
+    let mut iteration = 0u64;
+    let mut signalled = false;
+    let progress = &mut opts.progress;
+    let fin = solver
+        .run_with(cancel, |line| {
+            if let Some(i) = results::iteration_in_log_line(line) {
+                iteration = i;
+            } else if let Some(q) = results::flow_rate_in_log_line(line) {
+                if let Some(p) = progress.as_mut() {
+                    p(&Progress {
+                        iteration,
+                        flow_rate: q,
+                    });
+                }
+                if watch.push(q) && !signalled {
+                    signalled = true;
+                    // stopAtWriteNowSignal 10 in controlDict: write and stop after this iteration.
+                    return LineAction::Signal(libc::SIGUSR1);
+                }
+            }
+            LineAction::Continue
+        })
+        .await
+        .map_err(|e| step_err("simpleFoam", e))?;
+    timings.push(("simpleFoam".to_string(), fin.elapsed));
+    if parallel {
+        timings.push(
+            run(
+                foam.step(dir, "reconstructPar", "reconstructPar")
+                    .arg("-latestTime"),
+                "reconstructPar",
+            )
+            .await
+            .map_err(|e| step_err("reconstructPar", e))?,
+        );
+    }
+    timings.push(
+        run(
+            foam.step(dir, "postProcess", "postProcess").args([
+                "-latestTime",
+                "-func",
+                "flowRatePatch(name=outlet)",
+            ]),
+            "postProcess",
+        )
+        .await
+        .map_err(|e| step_err("postProcess", e))?,
+    );
+
+    let res = |source| FoamError::Results {
+        case: dir.to_path_buf(),
+        source,
+    };
+    let flow_rate = results::read_flow_rate(dir).map_err(res)?;
+    if !(flow_rate.is_finite() && flow_rate > 0.0) {
+        return Err(FoamError::NoFlow {
+            case: dir.to_path_buf(),
+            flow_rate,
+        });
+    }
+    let time_dir = results::newest_time_dir(dir).ok_or_else(|| {
+        res(ResultsError::Parse {
+            path: dir.to_path_buf(),
+            message: "no time directory written".into(),
+        })
+    })?;
+    let u = results::read_vector_field(&time_dir.join("U"), case.cells.len()).map_err(res)?;
+    let spec = &case.spec;
+    Ok(FlowResult {
+        flow_rate,
+        permeability: results::permeability(
+            spec.nu(),
+            flow_rate,
+            case.length(),
+            case.bulk_area(),
+            spec.dp_kin(),
+        ),
+        iterations: iteration,
+        stagnated: signalled,
+        mesh,
+        velocity: results::to_voxels(case.dims, &case.cells, &u),
+        timings,
+    })
+}
+
+/// What `Allclean` removes: results of an earlier run (time and processor folders,
+/// postProcessing/), so that the latest time read back is this run's.
+fn clean_outputs(dir: &Path) -> Result<(), FoamError> {
+    for e in io(std::fs::read_dir(dir), dir)? {
+        let e = io(e, dir)?;
+        let name = e.file_name();
+        let name = name.to_string_lossy();
+        let is_time = name.parse::<f64>().is_ok_and(|t| t > 0.0);
+        if e.path().is_dir()
+            && (is_time || name.starts_with("processor") || name == "postProcessing")
+        {
+            io(std::fs::remove_dir_all(e.path()), &e.path())?;
+        }
+    }
+    Ok(())
+}
+
+/// `0/` ← `0.orig/` (subsetMesh rewrites fields it finds; the rendered ones stay pristine).
+fn reset_initial_fields(dir: &Path) -> Result<(), FoamError> {
+    let zero = dir.join("0");
+    if zero.exists() {
+        io(std::fs::remove_dir_all(&zero), &zero)?;
+    }
+    io(std::fs::create_dir_all(&zero), &zero)?;
+    let orig = dir.join("0.orig");
+    for e in io(std::fs::read_dir(&orig), &orig)? {
+        let e = io(e, &orig)?;
+        io(
+            std::fs::copy(e.path(), zero.join(e.file_name())).map(|_| ()),
+            &e.path(),
+        )?;
+    }
+    Ok(())
+}
+
+fn io<T>(r: std::io::Result<T>, path: &Path) -> Result<T, FoamError> {
+    r.map_err(|source| FoamError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn check_mesh_summary() {
+        let log = "Mesh stats\n    points:           2541\n    faces:            6720\n    internal faces:   5480\n    cells:            2000\n\nChecking geometry...\n    Mesh non-orthogonality Max: 0 average: 0\n    Non-orthogonality check OK.\n\nMesh OK.\n\nEnd\n";
+        let s = parse_check_mesh(log);
+        assert_eq!(s.cells, 2000);
+        assert_eq!(s.faces, 6720);
+        assert!(s.ok);
+        assert_eq!(s.max_non_orthogonality, 0.0);
+        let bad = parse_check_mesh("    cells: 3\n\nFailed 1 mesh checks.\n");
+        assert!(!bad.ok);
+        assert_eq!(bad.verdict, "Failed 1 mesh checks.");
+    }
+
+    #[test]
+    fn stagnation_needs_the_window_and_the_tolerance() {
+        let mut w = StagnationWatch::new(Stagnation {
+            window: 3,
+            rel_tol: 1e-3,
+            min_iterations: 5,
+        });
+        let qs = [1.0, 1.5, 1.8, 1.9, 1.95, 1.999, 2.0, 2.0, 2.0, 2.0];
+        let first = qs.iter().position(|&q| w.push(q));
+        assert_eq!(first, Some(8));
+    }
+
+    #[test]
+    fn missing_openfoam_is_explained() {
+        let empty = tempfile::tempdir().unwrap();
+        let e = Openfoam::locate(None, Some(empty.path().as_os_str()), false).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "OpenFOAM not found: simpleFoam is not on PATH; install Debian's openfoam package \
+             (apt-get install --no-install-recommends openfoam) or set flow.openfoam_dir"
+        );
+    }
+}

@@ -60,7 +60,7 @@ fn stream() -> f64 {
     let gbs = 24.0 * n as f64 / best / 1e9;
     println!(
         "stream triad: {gbs:.2} GB/s (3 x {} MB arrays, best of 5, {} threads)",
-        n * 8 >> 20,
+        (n * 8) >> 20,
         rayon::current_num_threads()
     );
     gbs

@@ -1,6 +1,9 @@
 //! poretrap: pore-scale simulation of particle filtration in rocks, from a microCT image to the
 //! deep-bed filtration coefficient λ(σ) and the damage coefficient β.
 
+// Index loops over small fixed stencils (6 faces, 3 components) read as the equations do.
+#![allow(clippy::needless_range_loop)]
+
 pub mod doctor;
 pub mod foam;
 pub mod geom;

@@ -320,7 +320,7 @@ impl Grid {
                             } else {
                                 // X1 = P+d solid; X2 = (P-e_c)+d decides wall face vs. wall at h/2
                                 let pw = step(cc, 2 * c).and_then(|w| step(w, d));
-                                let x2_fluid = pw.map(|x| fluid_at(x)).unwrap_or(false);
+                                let x2_fluid = pw.map(&fluid_at).unwrap_or(false);
                                 if x2_fluid {
                                     dg2 += w2;
                                 } else {
@@ -532,9 +532,9 @@ mod unit {
     fn periodic_winding_detects_percolation() {
         // a closed ring that touches both x faces but does not wrap: not percolating
         let mask = mask_from([6, 6, 1], 1.0, |i, j, _| {
-            (j == 1 && i >= 1 && i <= 4)
-                || (j == 4 && i >= 1 && i <= 4)
-                || ((i == 1 || i == 4) && j >= 1 && j <= 4)
+            (j == 1 && (1..=4).contains(&i))
+                || (j == 4 && (1..=4).contains(&i))
+                || ((i == 1 || i == 4) && (1..=4).contains(&j))
         });
         let p = StokesParams {
             drive: Drive::BodyForce { pa_per_m: 1.0 },

@@ -123,7 +123,7 @@ pub(crate) fn minres(
         w.iter_mut().for_each(|a| *a = 0.0);
         w_prev.iter_mut().for_each(|a| *a = 0.0);
         let g2 = precond(g, mg, schur, &v, &mut z);
-        if !(g2 > 0.0) {
+        if g2.is_nan() || g2 <= 0.0 {
             if g2 == 0.0 {
                 out.converged = true;
                 break 'outer;
@@ -212,7 +212,7 @@ pub(crate) fn minres(
                 })
             };
             q += step * dq / na;
-            eta = -s_new * eta;
+            eta *= -s_new;
             std::mem::swap(&mut v_prev, &mut v);
             std::mem::swap(&mut w_prev, &mut w);
             gamma_prev = gamma;

@@ -347,7 +347,7 @@ pub fn solve(
 fn validate(mask: &PoreMask, p: &StokesParams) -> Result<(), StokesError> {
     let bad = |s: String| Err(StokesError::InvalidInput(s));
     let nv = mask.dims[0] * mask.dims[1] * mask.dims[2];
-    if mask.dims.iter().any(|&d| d == 0) {
+    if mask.dims.contains(&0) {
         return bad(format!("empty image (dims {:?})", mask.dims));
     }
     if mask.pore.len() != nv {
@@ -431,8 +431,6 @@ fn load_warm(
         omap.insert(l, k);
     }
     let n = g.n;
-    let body = !g.pressure_drive;
-    let p_shift = if body { 0.0 } else { 0.0 };
     for i in 0..g.dummy() {
         let l = g.lin[i];
         if g.mask[i] & GHOST != 0 {
@@ -451,7 +449,7 @@ fn load_warm(
                 x[c * n + i] = old.face_velocity[c][k] / vel;
             }
         }
-        x[3 * n + i] = old.pressure[k] / pres + p_shift;
+        x[3 * n + i] = old.pressure[k] / pres;
     }
     Ok(true)
 }

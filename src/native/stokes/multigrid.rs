@@ -222,7 +222,6 @@ impl<const NC: usize> Multigrid<NC> {
         cfg: MgConfig,
         fine_scratch: bool,
     ) -> Multigrid<NC> {
-        let fine = fine;
         let mut levels: Vec<Level<NC>> = Vec::new();
         let mut keys: Vec<u64> = keys.to_vec();
         let mut hi = vec![lambda_max(fine)];

@@ -198,7 +198,7 @@ fn viscous_response(g: &Grid, vmg: &mut Multigrid<3>) -> Vec<[u16; 3]> {
             });
         }
         let pq = dot(&p, &q);
-        if !(pq > 0.0) || !(rz > 0.0) {
+        if pq.is_nan() || pq <= 0.0 || rz.is_nan() || rz <= 0.0 {
             break;
         }
         let alpha = (rz / pq) as f32;

@@ -220,7 +220,7 @@ fn mirror_symmetry_of_the_solution() {
 fn single_voxel_throat() {
     // two 8³ pores joined by a 1-voxel throat of length 4
     let mask = mask_from([20, 10, 10], 1.0, |i, j, k| {
-        let pore = (1..9).contains(&j) && (1..9).contains(&k) && (i < 8 || i >= 12);
+        let pore = (1..9).contains(&j) && (1..9).contains(&k) && !(8..12).contains(&i);
         let throat = (8..12).contains(&i) && j == 5 && k == 5;
         pore || throat
     });

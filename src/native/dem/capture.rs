@@ -1,0 +1,153 @@
+//! Capture detection and classification (PHYSICS.md §5).
+//!
+//! Retained: a particle in contact (with a wall or another particle) whose speed stays below
+//! `speed_fraction` · U_s for `hold_diameters` · d / U_s, where U_s = max(|u_f(centre)|, v_t,
+//! `speed_floor`). It is then frozen (no integration) but stays an obstacle.
+//!
+//! Mechanism, decided once at capture from the contacts at that moment:
+//! - wall contacts are found by probing the sphere surface: x + a·d̂ for 48 near-uniform
+//!   directions d̂; a probe touches when φ < `probe_tol`·a, and contributes the wall normal ∇φ/|∇φ|
+//!   there (pointing into the pore, i.e. the direction the wall pushes);
+//! - particle contacts are overlaps (gap < `probe_tol`·a) with partners that are retained or
+//!   slow, each contributing the normal from the partner to the particle;
+//! - **Straining**: the particle is held at a constriction narrower than itself: either two wall
+//!   normals are opposed (n1·n2 < `opposed_cos`, default −0.5: touching walls on opposing sides),
+//!   or the downstream clearance is below its radius: the largest φ over a disk of radius 1.5 a
+//!   perpendicular to the local flow, one radius ahead of the centre, is < a (the passage ahead
+//!   cannot take it; robust against voxel steps that hide part of a contact ring);
+//! - **Bridging**: not strained, at least one particle contact, and two opposed normals among all
+//!   its contacts (walls and particles): a member of an arch of particles across a throat, each
+//!   smaller than the throat (else the wall pair alone would have classified it as straining);
+//! - **Deposition**: anything else — resting on one grain surface (or on deposits) without being
+//!   wedged.
+
+use super::params::CaptureParams;
+use super::state::Mechanism;
+use super::walls::WallField;
+use std::sync::OnceLock;
+
+/// 48 near-uniform unit directions (Fibonacci sphere).
+pub fn probe_directions() -> &'static [[f64; 3]] {
+    static DIRS: OnceLock<Vec<[f64; 3]>> = OnceLock::new();
+    DIRS.get_or_init(|| {
+        let n = 48;
+        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+        (0..n)
+            .map(|k| {
+                let z = 1.0 - (2.0 * k as f64 + 1.0) / n as f64;
+                let r = (1.0 - z * z).sqrt();
+                let t = golden * k as f64;
+                [r * t.cos(), r * t.sin(), z]
+            })
+            .collect()
+    })
+}
+
+/// Wall normals at the probe points of a sphere (centre `x`, radius `a`) that touch the wall.
+pub fn wall_contact_normals(walls: &WallField, x: [f64; 3], a: f64, tol: f64) -> Vec<[f64; 3]> {
+    let mut out = Vec::new();
+    for d in probe_directions() {
+        let p = [x[0] + a * d[0], x[1] + a * d[1], x[2] + a * d[2]];
+        let (phi, n) = walls.distance_and_normal(p);
+        if phi < tol * a && n != [0.0; 3] {
+            out.push(n);
+        }
+    }
+    out
+}
+
+fn has_opposed(a: &[[f64; 3]], b: &[[f64; 3]], cos: f64) -> bool {
+    a.iter().any(|n1| {
+        b.iter()
+            .any(|n2| n1[0] * n2[0] + n1[1] * n2[1] + n1[2] * n2[2] < cos)
+    })
+}
+
+/// Largest φ over a disk of radius 1.5 a, perpendicular to `dir`, centred one radius ahead of
+/// `x` (9 radii × 16 angles + centre), m. `dir` need not be normalised; zero gives +∞.
+pub fn downstream_clearance(walls: &WallField, x: [f64; 3], a: f64, dir: [f64; 3]) -> f64 {
+    let n = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
+    if n == 0.0 {
+        return f64::INFINITY;
+    }
+    let d = [dir[0] / n, dir[1] / n, dir[2] / n];
+    // two unit vectors perpendicular to d
+    let t = if d[0].abs() < 0.9 {
+        [1.0, 0.0, 0.0]
+    } else {
+        [0.0, 1.0, 0.0]
+    };
+    let mut e1 = [
+        d[1] * t[2] - d[2] * t[1],
+        d[2] * t[0] - d[0] * t[2],
+        d[0] * t[1] - d[1] * t[0],
+    ];
+    let l = (e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]).sqrt();
+    e1 = [e1[0] / l, e1[1] / l, e1[2] / l];
+    let e2 = [
+        d[1] * e1[2] - d[2] * e1[1],
+        d[2] * e1[0] - d[0] * e1[2],
+        d[0] * e1[1] - d[1] * e1[0],
+    ];
+    let c = [x[0] + a * d[0], x[1] + a * d[1], x[2] + a * d[2]];
+    let mut best = walls.distance_and_normal(c).0;
+    for ri in 1..=9 {
+        let r = 1.5 * a * ri as f64 / 9.0;
+        for k in 0..16 {
+            let th = std::f64::consts::PI * k as f64 / 8.0;
+            let (s, co) = th.sin_cos();
+            let p = [
+                c[0] + r * (co * e1[0] + s * e2[0]),
+                c[1] + r * (co * e1[1] + s * e2[1]),
+                c[2] + r * (co * e1[2] + s * e2[2]),
+            ];
+            best = best.max(walls.distance_and_normal(p).0);
+        }
+    }
+    best
+}
+
+/// Mechanism from the wall normals, the particle-contact normals and whether the passage ahead
+/// is narrower than the particle (see module doc).
+pub fn classify(
+    wall: &[[f64; 3]],
+    particles: &[[f64; 3]],
+    narrow: bool,
+    opposed_cos: f64,
+) -> Mechanism {
+    if narrow || has_opposed(wall, wall, opposed_cos) {
+        return Mechanism::Straining;
+    }
+    if !particles.is_empty() {
+        let all: Vec<[f64; 3]> = wall.iter().chain(particles.iter()).copied().collect();
+        if has_opposed(&all, &all, opposed_cos) {
+            return Mechanism::Bridging;
+        }
+    }
+    Mechanism::Deposition
+}
+
+/// Speed scale U_s = max(|u_f|, v_t, floor), m/s.
+#[inline]
+pub fn speed_scale(fluid_speed: f64, settling_speed: f64, cap: &CaptureParams) -> f64 {
+    fluid_speed.max(settling_speed).max(cap.speed_floor)
+}
+
+/// Updates the slow timer of a particle after a step `h`; returns true when it is to be retained.
+#[inline]
+pub fn update_slow_timer(
+    slow_time: &mut f64,
+    in_contact: bool,
+    speed: f64,
+    u_scale: f64,
+    diameter: f64,
+    h: f64,
+    cap: &CaptureParams,
+) -> bool {
+    if !cap.enabled || !in_contact || speed >= cap.speed_fraction * u_scale {
+        *slow_time = 0.0;
+        return false;
+    }
+    *slow_time += h;
+    *slow_time >= cap.hold_diameters * diameter / u_scale
+}

@@ -1,0 +1,585 @@
+//! The macro step: choose H from the flow, mark what could touch what within H, advance free
+//! particles with one exact drag step, solo particles adaptively, and groups of moving particles
+//! that may collide in lock-step contact sub-steps; retained particles stay frozen.
+//!
+//! - H = min(remaining, `max_macro_step`, `macro_cfl` · min(voxel, a_min) / s_max), with
+//!   s_max the largest of |v| and |w| (w = u + v_t ĝ, the drift) over moving particles and the
+//!   injector's inflow speed.
+//! - Reach of a moving particle: r = 2 s H + δt s + `skin_fraction` · a (its velocity stays
+//!   between v and w under the exact drag solution; 2 is the safety factor).
+//! - Candidates (cell list, rebuilt every macro step): a frozen partner within r; a moving
+//!   partner within 2H (|Δv| + 0.1 (s_i + s_j)) + δt (s_i + s_j) + skins, |Δv| the larger of the
+//!   relative velocity and relative drift (particles carried by the same flow close their gap
+//!   only through their relative motion).
+//! - Modes: Frozen (retained); Lock (a moving candidate: sub-cycled in lock step, velocity
+//!   Verlet with drag-exact kicks, with the smallest of the members' `lock_contact_step`, ≥ δt);
+//!   Solo (only walls within r or frozen candidates: adaptive steps,
+//!   see `integrate::solo_steps`); Free (nothing within reach: one exact drag step of H with the
+//!   fluid velocity at the predicted midpoint). `Scheme::FixedStep` puts every moving particle in
+//!   Lock: one global contact step, the reference a LIGGGHTS-like code pays.
+//! - A lock group whose particle outruns its reach cuts H short; the others then take the
+//!   shortened H.
+
+use super::cells::CellList;
+use super::contact::{self, ContactLaw};
+use super::error::DemError;
+use super::inject::Injector;
+use super::integrate::{self, norm, Bodies, Env, Work};
+use super::params::{DemParams, Scheme};
+use super::state::{EventKind, ParticleEvent, ParticleSet, ParticleState};
+use super::stepsize;
+use super::walls::WallField;
+use super::FluidVelocity;
+use rayon::prelude::*;
+
+/// What one call of [`Dem::advance`] did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StepStats {
+    /// Particle steps of any length (free flight, adaptive, contact).
+    pub particle_steps: u64,
+    /// Of those, steps of the contact size δt.
+    pub contact_particle_steps: u64,
+    /// Of those, steps in which the particle touched a wall or another particle.
+    pub touching_particle_steps: u64,
+    pub macro_steps: u64,
+    /// Lock-step contact sub-steps (each over the whole lock group).
+    pub lock_substeps: u64,
+    /// Mean over macro steps of (solo + lock particles) / moving particles.
+    pub active_fraction: f64,
+    /// Mean over macro steps of lock particles / moving particles.
+    pub lock_fraction: f64,
+    /// Largest overlap / radius seen.
+    pub max_overlap_ratio: f64,
+    /// Kinetic energy at the end, J.
+    pub kinetic_energy: f64,
+    /// Largest kinetic energy at a macro-step end, J.
+    pub max_kinetic_energy: f64,
+    pub injected: u64,
+    pub exited: u64,
+    pub retained: u64,
+    /// Particles whose displacement exceeded their reach within a macro step (lock groups cut
+    /// the step short instead; this counts solo particles and should stay 0).
+    pub reach_violations: u64,
+    /// Last contact step δt and mean macro step H, s.
+    pub contact_step: f64,
+    pub mean_macro_step: f64,
+    /// Any non-finite position or velocity at the end.
+    pub non_finite: bool,
+}
+
+/// Fraction of the particles' speeds added to their relative speed when bounding how fast a
+/// moving pair can close its gap within a macro step (the flow changes along their paths).
+const PAIR_FLOW_MARGIN: f64 = 0.1;
+
+#[inline(always)]
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Mode {
+    Frozen,
+    Free,
+    Solo,
+    Lock,
+}
+
+/// The particle solver: parameters, contact constants and scratch memory; the state lives in
+/// [`ParticleSet`].
+pub struct Dem {
+    pub params: DemParams,
+    pub law: ContactLaw,
+    /// Axis whose max face is the outlet (for `ParticleSet::exited_other`); `None`: any face.
+    pub outlet_axis: Option<usize>,
+    cells: CellList,
+    mode: Vec<Mode>,
+    reach: Vec<f64>,
+    nbrs: Vec<Vec<u32>>,
+    frozen: Vec<bool>,
+    slow: Vec<bool>,
+}
+
+impl Dem {
+    pub fn new(params: DemParams) -> Result<Dem, DemError> {
+        params.validate()?;
+        let law = ContactLaw::new(&params);
+        Ok(Dem {
+            params,
+            law,
+            outlet_axis: None,
+            cells: CellList::default(),
+            mode: Vec::new(),
+            reach: Vec::new(),
+            nbrs: Vec::new(),
+            frozen: Vec::new(),
+            slow: Vec::new(),
+        })
+    }
+
+    /// Contact step δt for the current particles (smallest radius, impact speed ≥ `speed`), s.
+    pub fn contact_step(&self, set: &ParticleSet, speed: f64) -> f64 {
+        let a = set
+            .radius
+            .iter()
+            .copied()
+            .fold(0.5 * self.params.diameter.range().0, f64::min);
+        contact::contact_step(&self.params, a, speed.max(self.params.impact_speed))
+    }
+
+    /// Advances the set by `duration` s without injection.
+    pub fn advance(
+        &mut self,
+        set: &mut ParticleSet,
+        fluid: &dyn FluidVelocity,
+        walls: &WallField,
+        duration: f64,
+        events: &mut Vec<ParticleEvent>,
+    ) -> StepStats {
+        self.run(set, fluid, walls, duration, None, events)
+    }
+
+    /// Advances by `duration` s, injecting after every macro step for the time it covered.
+    pub fn advance_with_injection(
+        &mut self,
+        set: &mut ParticleSet,
+        fluid: &dyn FluidVelocity,
+        walls: &WallField,
+        injector: &mut Injector,
+        duration: f64,
+        events: &mut Vec<ParticleEvent>,
+    ) -> StepStats {
+        self.outlet_axis = Some(injector.axis.index());
+        self.run(set, fluid, walls, duration, Some(injector), events)
+    }
+
+    /// Re-activates retained particles whose local flow changed: |u_now − u_capture| >
+    /// `release_fraction` · |u_capture| + `speed_floor`. Returns the number released.
+    pub fn release_check(
+        &mut self,
+        set: &mut ParticleSet,
+        fluid: &dyn FluidVelocity,
+        events: &mut Vec<ParticleEvent>,
+    ) -> u64 {
+        let cap = &self.params.capture;
+        let mut n = 0;
+        for i in 0..set.len() {
+            if !set.is_retained(i) {
+                continue;
+            }
+            let u = fluid.velocity(set.position[i]);
+            let c = set.capture_fluid[i];
+            let d = norm([u[0] - c[0], u[1] - c[1], u[2] - c[2]]);
+            if d > cap.release_fraction * norm(c) + cap.speed_floor {
+                set.state[i] = ParticleState::Free;
+                set.slow_time[i] = 0.0;
+                n += 1;
+                events.push(ParticleEvent {
+                    id: set.id[i],
+                    kind: EventKind::Released,
+                    time: set.time,
+                    position: set.position[i],
+                    diameter: 2.0 * set.radius[i],
+                });
+            }
+        }
+        n
+    }
+
+    fn run(
+        &mut self,
+        set: &mut ParticleSet,
+        fluid: &dyn FluidVelocity,
+        walls: &WallField,
+        duration: f64,
+        mut injector: Option<&mut Injector>,
+        events: &mut Vec<ParticleEvent>,
+    ) -> StepStats {
+        let mut st = StepStats::default();
+        let t_end = set.time + duration;
+        let (mut act_sum, mut lock_sum, mut h_sum) = (0.0, 0.0, 0.0);
+        let retained0 = set.retained();
+        let injected0 = set.injected;
+        let exited0 = set.exited;
+        while set.time < t_end - 1e-12 * duration.max(1e-300) {
+            let extra = injector.as_ref().map(|j| j.max_inflow_speed).unwrap_or(0.0);
+            let (h, dt, moving, solo, lock) =
+                self.macro_step(set, fluid, walls, t_end - set.time, extra, events, &mut st);
+            if moving > 0 {
+                act_sum += (solo + lock) as f64 / moving as f64;
+                lock_sum += lock as f64 / moving as f64;
+            }
+            h_sum += h;
+            st.macro_steps += 1;
+            st.contact_step = dt;
+            if let Some(inj) = injector.as_deref_mut() {
+                inj.inject(set, fluid, walls, set.time - h, set.time, events);
+            }
+            let ke = set.kinetic_energy(self.params.density);
+            st.max_kinetic_energy = st.max_kinetic_energy.max(ke);
+        }
+        if st.macro_steps > 0 {
+            st.active_fraction = act_sum / st.macro_steps as f64;
+            st.lock_fraction = lock_sum / st.macro_steps as f64;
+            st.mean_macro_step = h_sum / st.macro_steps as f64;
+        }
+        st.kinetic_energy = set.kinetic_energy(self.params.density);
+        st.injected = set.injected - injected0;
+        st.exited = set.exited - exited0;
+        st.retained = set.retained().saturating_sub(retained0);
+        st.non_finite = set
+            .position
+            .iter()
+            .chain(set.velocity.iter())
+            .any(|v| !v.iter().all(|c| c.is_finite()));
+        st
+    }
+
+    /// One macro step; returns (H taken, δt, moving, solo, lock counts).
+    #[allow(clippy::too_many_arguments)]
+    fn macro_step(
+        &mut self,
+        set: &mut ParticleSet,
+        fluid: &dyn FluidVelocity,
+        walls: &WallField,
+        remaining: f64,
+        extra_speed: f64,
+        events: &mut Vec<ParticleEvent>,
+        st: &mut StepStats,
+    ) -> (f64, f64, usize, usize, usize) {
+        let p = &self.params;
+        let n = set.len();
+        // 1. Fluid velocity and drift at every moving particle; speed bound.
+        let u0: Vec<[f64; 3]> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                if set.is_retained(i) {
+                    [0.0; 3]
+                } else {
+                    fluid.velocity(set.position[i])
+                }
+            })
+            .collect();
+        let mut vmax = extra_speed;
+        let mut amin = 0.5 * p.diameter.range().0;
+        let drifts: Vec<[f64; 3]> = (0..n)
+            .map(|i| integrate::drift(p, set.radius[i], u0[i], 1.0))
+            .collect();
+        let speeds: Vec<f64> = (0..n)
+            .map(|i| {
+                if set.is_retained(i) {
+                    return 0.0;
+                }
+                norm(set.velocity[i]).max(norm(drifts[i]))
+            })
+            .collect();
+        for (&s, &a) in speeds.iter().zip(&set.radius) {
+            vmax = vmax.max(s);
+            amin = amin.min(a);
+        }
+        let len = walls.voxel_size.min(amin);
+        let mut h = remaining.min(p.max_macro_step);
+        if vmax > 0.0 {
+            h = h.min(p.macro_cfl * len / vmax);
+        }
+        let dt = contact::contact_step(p, amin, (2.0 * vmax).max(p.impact_speed));
+        h = h.min(p.max_substeps * dt);
+        // 2. Reach and neighbour candidates.
+        self.frozen.clear();
+        self.frozen.extend((0..n).map(|i| set.is_retained(i)));
+        self.reach.clear();
+        self.reach.extend((0..n).map(|i| {
+            if self.frozen[i] {
+                0.0
+            } else {
+                2.0 * speeds[i] * h + p.skin_fraction * set.radius[i] + dt * speeds[i]
+            }
+        }));
+        let amax = set.radius.iter().copied().fold(0.0, f64::max);
+        let rmax = self.reach.iter().copied().fold(0.0, f64::max);
+        self.cells.rebuild(&set.position, 2.0 * amax + 2.0 * rmax);
+        self.nbrs.resize_with(n, Vec::new);
+        {
+            let cells = &self.cells;
+            let reach = &self.reach;
+            let frozen = &self.frozen;
+            let pos = &set.position;
+            let rad = &set.radius;
+            let vel = &set.velocity;
+            let speeds = &speeds;
+            let drifts = &drifts;
+            let skin = p.skin_fraction;
+            self.nbrs.par_iter_mut().enumerate().for_each(|(i, list)| {
+                list.clear();
+                if frozen[i] {
+                    return;
+                }
+                cells.for_each_near(pos[i], |j| {
+                    if j == i {
+                        return;
+                    }
+                    let d = [
+                        pos[i][0] - pos[j][0],
+                        pos[i][1] - pos[j][1],
+                        pos[i][2] - pos[j][2],
+                    ];
+                    let gap = norm(d) - rad[i] - rad[j];
+                    // Moving pairs: what closes the gap is their relative motion, bounded by
+                    // the larger of the relative velocity and relative drift, plus a tenth of
+                    // their speeds for changes of the flow along the way (see module doc).
+                    let thr = if frozen[j] {
+                        reach[i]
+                    } else {
+                        let dv = norm(sub(vel[i], vel[j])).max(norm(sub(drifts[i], drifts[j])));
+                        let s = speeds[i] + speeds[j];
+                        2.0 * h * (dv + PAIR_FLOW_MARGIN * s) + dt * s + skin * (rad[i] + rad[j])
+                    };
+                    if gap < thr {
+                        list.push(j as u32);
+                    }
+                });
+            });
+        }
+        // 3. Modes.
+        let wall_gap: Vec<f64> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                if set.is_retained(i) {
+                    0.0
+                } else {
+                    walls.distance_and_normal(set.position[i]).0 - set.radius[i]
+                }
+            })
+            .collect();
+        self.mode.clear();
+        let (mut moving, mut solo, mut lock) = (0, 0, 0);
+        for (i, &gap) in wall_gap.iter().enumerate() {
+            let m = if self.frozen[i] {
+                Mode::Frozen
+            } else if p.scheme == Scheme::FixedStep
+                || self.nbrs[i].iter().any(|&j| !self.frozen[j as usize])
+            {
+                Mode::Lock
+            } else if !self.nbrs[i].is_empty() || gap < self.reach[i] {
+                Mode::Solo
+            } else {
+                Mode::Free
+            };
+            match m {
+                Mode::Frozen => {}
+                Mode::Free => moving += 1,
+                Mode::Solo => {
+                    moving += 1;
+                    solo += 1
+                }
+                Mode::Lock => {
+                    moving += 1;
+                    lock += 1
+                }
+            }
+            self.mode.push(m);
+        }
+        self.slow.clear();
+        self.slow
+            .extend((0..n).map(|i| self.frozen[i] || set.slow_time[i] > 0.0));
+        // 4. Work items.
+        let mut lock_items: Vec<Work> = Vec::with_capacity(lock);
+        let mut other_items: Vec<Work> = Vec::with_capacity(moving - lock);
+        for i in 0..n {
+            if self.mode[i] == Mode::Frozen {
+                continue;
+            }
+            let w = Work {
+                i,
+                x: set.position[i],
+                v: set.velocity[i],
+                om: set.omega[i],
+                u: u0[i],
+                u_at: set.position[i],
+                springs: std::mem::take(&mut set.springs[i]),
+                slow_time: set.slow_time[i],
+                x0: set.position[i],
+                reach: self.reach[i],
+                wall_free: wall_gap[i] > 2.0 * self.reach[i],
+                ..Default::default()
+            };
+            if self.mode[i] == Mode::Lock {
+                lock_items.push(w);
+            } else {
+                other_items.push(w);
+            }
+        }
+        let env = Env {
+            p,
+            law: &self.law,
+            walls,
+            fluid,
+            dt,
+        };
+        // 5. Lock groups: contact sub-cycling in lock step; may cut H short.
+        let mut h_eff = h;
+        if !lock_items.is_empty() {
+            // One step for the whole lock group: the smallest of the members' safe steps
+            // (≥ δt; larger while all their contacts are gentle, see `lock_contact_step`).
+            let dt_lock = {
+                let b = Bodies {
+                    id: &set.id,
+                    pos: &set.position,
+                    vel: &set.velocity,
+                    omega: &set.omega,
+                    radius: &set.radius,
+                    frozen: &self.frozen,
+                    slow: &self.slow,
+                };
+                if p.scheme == Scheme::FixedStep {
+                    dt
+                } else {
+                    lock_items
+                        .iter()
+                        .map(|w| stepsize::lock_contact_step(&env, &b, w, &self.nbrs[w.i]))
+                        .fold(f64::INFINITY, f64::min)
+                }
+            };
+            let nsub = (h / dt_lock).ceil().max(1.0) as usize;
+            let hs = h / nsub as f64;
+            let refresh_every = (nsub / 8).max(1);
+            let nbrs = &self.nbrs;
+            // only particles that some moving particle may touch need sharing every sub-step
+            let shared: Vec<bool> = lock_items
+                .iter()
+                .map(|w| nbrs[w.i].iter().any(|&j| !self.frozen[j as usize]))
+                .collect();
+            for s in 0..nsub {
+                let refresh = s > 0 && s % refresh_every == 0;
+                let t_local = s as f64 * hs;
+                for phase in 0..2 {
+                    {
+                        let b = Bodies {
+                            id: &set.id,
+                            pos: &set.position,
+                            vel: &set.velocity,
+                            omega: &set.omega,
+                            radius: &set.radius,
+                            frozen: &self.frozen,
+                            slow: &self.slow,
+                        };
+                        let kernel = |w: &mut Work| {
+                            if w.retained.is_some() {
+                                return;
+                            }
+                            if phase == 0 {
+                                integrate::lock_kick_drift(&env, &b, w, &nbrs[w.i], hs, refresh);
+                            } else {
+                                integrate::lock_force_kick(&env, &b, w, &nbrs[w.i], hs, t_local);
+                            }
+                        };
+                        if lock_items.len() >= 64 {
+                            lock_items.par_iter_mut().with_min_len(16).for_each(kernel);
+                        } else {
+                            lock_items.iter_mut().for_each(kernel);
+                        }
+                    }
+                    for (w, &sh) in lock_items.iter().zip(&shared) {
+                        if sh {
+                            set.position[w.i] = w.x;
+                            set.velocity[w.i] = w.v;
+                            set.omega[w.i] = w.om;
+                        }
+                    }
+                }
+                let mut cut = false;
+                for w in &lock_items {
+                    self.slow[w.i] = w.slow_time > 0.0 || w.retained.is_some();
+                    if w.retained.is_some() {
+                        self.frozen[w.i] = true;
+                    }
+                    cut |= w.violated;
+                }
+                st.lock_substeps += 1;
+                if cut && s + 1 < nsub {
+                    h_eff = (s + 1) as f64 * hs;
+                    break;
+                }
+            }
+        }
+        // 6. Free and solo particles over h_eff.
+        {
+            let b = Bodies {
+                id: &set.id,
+                pos: &set.position,
+                vel: &set.velocity,
+                omega: &set.omega,
+                radius: &set.radius,
+                frozen: &self.frozen,
+                slow: &self.slow,
+            };
+            let nbrs = &self.nbrs;
+            let mode = &self.mode;
+            other_items.par_iter_mut().with_min_len(8).for_each(|w| {
+                let a = b.radius[w.i];
+                if mode[w.i] == Mode::Free {
+                    integrate::free_step(&env, w, a, h_eff);
+                } else {
+                    integrate::solo_steps(&env, &b, w, &nbrs[w.i], h_eff);
+                }
+            });
+        }
+        // 7. Write back, captures, exits.
+        let t0 = set.time;
+        for w in lock_items.into_iter().chain(other_items) {
+            let i = w.i;
+            set.position[i] = w.x;
+            set.velocity[i] = w.v;
+            set.omega[i] = w.om;
+            set.springs[i] = w.springs;
+            set.slow_time[i] = w.slow_time;
+            st.particle_steps += w.steps;
+            st.contact_particle_steps += w.contact_steps;
+            st.touching_particle_steps += w.touching_steps;
+            st.max_overlap_ratio = st.max_overlap_ratio.max(w.max_overlap);
+            if w.violated && self.mode[i] != Mode::Lock {
+                st.reach_violations += 1;
+            }
+            if let Some((mechanism, tl)) = w.retained {
+                let time = t0 + tl.min(h_eff);
+                set.state[i] = ParticleState::Retained { mechanism, time };
+                set.capture_fluid[i] = w.capture_u;
+                set.velocity[i] = [0.0; 3];
+                set.omega[i] = [0.0; 3];
+                events.push(ParticleEvent {
+                    id: set.id[i],
+                    kind: EventKind::Retained(mechanism),
+                    time,
+                    position: w.x,
+                    diameter: 2.0 * set.radius[i],
+                });
+            }
+        }
+        set.time = t0 + h_eff;
+        let ext = walls.extent();
+        let mut i = 0;
+        while i < set.len() {
+            let x = set.position[i];
+            let out = (0..3).find(|&k| x[k] < 0.0 || x[k] > ext[k]);
+            if let Some(k) = out {
+                if self
+                    .outlet_axis
+                    .is_some_and(|ax| !(ax == k && x[k] > ext[k]))
+                {
+                    set.exited_other += 1;
+                }
+                events.push(ParticleEvent {
+                    id: set.id[i],
+                    kind: EventKind::Exited,
+                    time: set.time,
+                    position: x,
+                    diameter: 2.0 * set.radius[i],
+                });
+                set.exited += 1;
+                set.remove(i);
+            } else {
+                i += 1;
+            }
+        }
+        (h_eff, dt, moving, solo, lock)
+    }
+}

@@ -1,0 +1,98 @@
+//! Contact step sizes from the contacts themselves: enduring gentle contacts (rolling, resting)
+//! take several δt, impacts take δt. Both rules keep ≥ 30 steps per contact period and ≥ 50 per
+//! collision at the current approach speed, and never go below δt or above 32 δt.
+
+use super::contact;
+use super::integrate::{dot, mass, norm, Bodies, Env, Work};
+use super::params::ContactModel;
+
+/// Phase advance per step of an enduring wall contact, rad (≥ 30 steps per contact period).
+const CONTACT_PHASE_PER_STEP: f64 = 0.2;
+/// Steps per Hertz collision at the current approach speed.
+const STEPS_PER_COLLISION: f64 = 50.0;
+
+/// Contact step of a solo particle touching only the wall, from the contact itself rather than
+/// the worst case: min(0.2 / ω(δ), t_H(v_n) / 50), clamped to [δt, 32 δt]. ω(δ) is the fastest
+/// frequency of the current contact, √(max(k_n, 3.5 k_t) / m) with the Hertz tangent stiffnesses
+/// k_n = 2E*√(aδ), k_t = 8G*√(aδ) (3.5 = 1 + a²m/I for the slip mode coupled with spin); the
+/// Hertz time at the normal approach speed v_n bounds a step that an impact may follow. A
+/// particle rolling or resting on a grain (small δ, v_n ≈ 0) takes steps several times δt.
+pub(super) fn wall_contact_step(env: &Env, a: f64, m: f64, overlap: f64, vn: f64) -> f64 {
+    let p = env.p;
+    let (kn, kt, t_imp) = match p.contact {
+        ContactModel::HertzMindlin => {
+            let s = (a * overlap.max(0.0)).sqrt();
+            let e = p.effective_modulus();
+            (
+                2.0 * e * s,
+                8.0 * p.effective_shear_modulus() * s,
+                contact::hertz_time(m, a, e, vn.max(1e-12)),
+            )
+        }
+        ContactModel::Linear { kn, kt_over_kn } => {
+            (kn, kn * kt_over_kn, contact::linear_time(m, kn))
+        }
+    };
+    let omega = (kn.max(3.5 * kt) / m).sqrt();
+    let by_freq = if omega > 0.0 {
+        CONTACT_PHASE_PER_STEP / omega
+    } else {
+        f64::INFINITY
+    };
+    by_freq
+        .min(t_imp / STEPS_PER_COLLISION)
+        .clamp(env.dt, 32.0 * env.dt)
+}
+
+/// Largest safe lock-step contact step for one lock particle, by the rule of
+/// [`wall_contact_step`] applied to particle pairs (R* = a/2, m* = m/2, the stiffer case):
+/// ω from the deepest current overlap times (contacts + 1), the Hertz time at the largest
+/// relative speed to a partner (normal approach to the wall) plus a tenth of its own speed.
+pub(super) fn lock_contact_step(env: &Env, b: &Bodies, w: &Work, nbrs: &[u32]) -> f64 {
+    let p = env.p;
+    let a = b.radius[w.i];
+    let m = mass(p, a);
+    let (phi, nw) = env.walls.distance_and_normal(w.x);
+    let mut dmax = (a - phi).max(0.0);
+    let mut ncont = (a > phi) as usize;
+    let mut vrel = dot(w.v, nw).abs();
+    for &j in nbrs {
+        let j = j as usize;
+        let d = [
+            w.x[0] - b.pos[j][0],
+            w.x[1] - b.pos[j][1],
+            w.x[2] - b.pos[j][2],
+        ];
+        let ov = a + b.radius[j] - norm(d);
+        if ov > 0.0 {
+            ncont += 1;
+            dmax = dmax.max(ov);
+        }
+        let vj = b.vel[j];
+        vrel = vrel.max(norm([w.v[0] - vj[0], w.v[1] - vj[1], w.v[2] - vj[2]]));
+    }
+    vrel += 0.1 * norm(w.v);
+    let (kn, kt, t_imp) = match p.contact {
+        ContactModel::HertzMindlin => {
+            let s = (0.5 * a * dmax).sqrt();
+            let e = p.effective_modulus();
+            (
+                2.0 * e * s,
+                8.0 * p.effective_shear_modulus() * s,
+                contact::hertz_time(0.5 * m, 0.5 * a, e, vrel.max(1e-12)),
+            )
+        }
+        ContactModel::Linear { kn, kt_over_kn } => {
+            (kn, kn * kt_over_kn, contact::linear_time(0.5 * m, kn))
+        }
+    };
+    let omega = ((ncont + 1) as f64 * kn.max(3.5 * kt) / (0.5 * m)).sqrt();
+    let by_freq = if omega > 0.0 {
+        CONTACT_PHASE_PER_STEP / omega
+    } else {
+        f64::INFINITY
+    };
+    by_freq
+        .min(t_imp / STEPS_PER_COLLISION)
+        .clamp(env.dt, 32.0 * env.dt)
+}

@@ -4,6 +4,7 @@
 // Index loops over small fixed stencils (6 faces, 3 components) read as the equations do.
 #![allow(clippy::needless_range_loop)]
 
+pub mod coupling;
 pub mod doctor;
 pub mod foam;
 pub mod geom;

@@ -8,7 +8,9 @@ pub mod error;
 pub mod parse;
 pub mod quantity;
 pub mod raw;
+pub mod raw_particles;
 pub mod validate;
+pub mod validate_particles;
 
 pub use error::ManifestError;
 pub use raw::Manifest;

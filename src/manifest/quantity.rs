@@ -78,6 +78,18 @@ quantity!(
 quantity!(
     /// A mass density, kg/m³.
     Density, Kind::Density);
+quantity!(
+    /// A time, s.
+    Time, Kind::Time);
+quantity!(
+    /// A velocity, m/s.
+    Velocity, Kind::Velocity);
+quantity!(
+    /// An elastic modulus, Pa.
+    Modulus, Kind::Modulus);
+quantity!(
+    /// A pure number or a percentage ("0.5 %").
+    Fraction, Kind::Dimensionless);
 
 /// Accepts a string with units; turns bare numbers into the "expected ... got" message.
 struct QuantityVisitor(Kind);

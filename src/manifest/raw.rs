@@ -25,6 +25,12 @@ pub struct Manifest {
     /// The flow problem. Default: native solver, x axis, 1 Pa, water.
     #[serde(default)]
     pub flow: FlowSection,
+    /// Particles injected at the inlet; absent: a flow-only run (permeability).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub particles: Option<super::raw_particles::ParticlesSection>,
+    /// Coupling of particles and flow (used with `particles`).
+    #[serde(default)]
+    pub coupling: super::raw_particles::CouplingSection,
 }
 
 fn default_seed() -> u64 {

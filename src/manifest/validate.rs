@@ -19,12 +19,25 @@ pub fn validate(manifest: &Manifest, file: &Path) -> Result<Plan, ManifestError>
     let base = file.parent().map(Path::to_path_buf).unwrap_or_default();
     let image = validate_image(&manifest.image, &base).map_err(bad)?;
     let flow = validate_flow(&manifest.flow, &base).map_err(bad)?;
+    let particles = match &manifest.particles {
+        Some(p) => Some(
+            super::validate_particles::validate_particles(
+                p,
+                &manifest.coupling,
+                &flow,
+                manifest.seed,
+            )
+            .map_err(bad)?,
+        ),
+        None => None,
+    };
     Ok(Plan {
         name: manifest.name.clone(),
         seed: manifest.seed,
         source: file.to_path_buf(),
         image,
         flow,
+        particles,
     })
 }
 

@@ -4,6 +4,7 @@ pub mod flow_stage;
 pub mod inspect;
 pub mod load;
 pub mod output;
+pub mod particle_stage;
 pub mod plan;
 pub mod provenance;
 pub mod run;

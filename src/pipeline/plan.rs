@@ -16,6 +16,25 @@ pub struct Plan {
     pub source: PathBuf,
     pub image: ImagePlan,
     pub flow: FlowPlan,
+    /// Particle injection and coupling; `None` for a flow-only run.
+    pub particles: Option<ParticlePlan>,
+}
+
+/// Particles and their coupling to the flow.
+#[derive(Clone, Debug)]
+pub struct ParticlePlan {
+    /// DEM parameters (fluid properties copied from the flow plan).
+    pub dem: crate::native::dem::DemParams,
+    /// Injected volume concentration.
+    pub concentration: f64,
+    /// Darcy velocity of the constant-rate injection, m/s.
+    pub darcy_velocity: f64,
+    /// Pore volumes to inject.
+    pub pore_volumes: f64,
+    /// Coupling interval, s (None: 1/50 of a pore volume's injection time).
+    pub interval: Option<f64>,
+    /// Retained volume / pore volume between flow re-solves.
+    pub flow_update: f64,
 }
 
 /// Which image, how to read it, how to turn it into a pore mask.

@@ -4,6 +4,7 @@
 use super::flow_stage::{solve_flow, FlowOutcome, FlowSummary, Permeability};
 use super::load::load_pore_mask;
 use super::output::{write_atomic, write_json};
+use super::particle_stage::{events_csv, intervals_csv, run_particles};
 use super::plan::Plan;
 use super::provenance::{hash_file, host_name, Provenance};
 use crate::image::pore_space::{PerAxis, PoreSpace};
@@ -37,6 +38,9 @@ pub struct RunResults {
     /// Every solved axis.
     pub permeability_by_axis: Vec<Permeability>,
     pub flow: Vec<FlowSummary>,
+    /// Particle fates, mechanisms and λ (runs with particles).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub filtration: Option<super::particle_stage::Filtration>,
     pub timings_s: Timings,
 }
 
@@ -45,6 +49,7 @@ pub struct Timings {
     pub load: f64,
     pub pore_space: f64,
     pub flow: f64,
+    pub particles: f64,
     pub output: f64,
     pub total: f64,
 }
@@ -74,6 +79,7 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
     let mask = loaded.mask;
 
     let mut fields = Vec::new();
+    let mut filtration = None;
     let mut first_space: Option<(f64, f64, PerAxis<Option<f64>>)> = None;
     for &axis in &plan.flow.axes {
         let stage = Stage::start(&format!("pore space along {axis}"));
@@ -85,8 +91,24 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
             first_space = Some((s.porosity, s.connected_porosity, s.percolation_diameter_m));
         }
         let t = Instant::now();
-        let field = solve_flow(&space.fluid, &plan.flow, axis, &out.join("cases"))?;
-        timings.flow += t.elapsed().as_secs_f64();
+        let field = match &plan.particles {
+            None => {
+                let field = solve_flow(&space.fluid, &plan.flow, axis, &out.join("cases"))?;
+                timings.flow += t.elapsed().as_secs_f64();
+                field
+            }
+            Some(particles) => {
+                let outcome = run_particles(&space.fluid, &plan.flow, particles, axis)?;
+                timings.particles += t.elapsed().as_secs_f64();
+                write_atomic(&out.join("events.csv"), events_csv(&outcome.run).as_bytes())?;
+                write_atomic(
+                    &out.join("tables").join("intervals.csv"),
+                    intervals_csv(&outcome.run).as_bytes(),
+                )?;
+                filtration = Some(outcome.filtration);
+                outcome.clean_flow
+            }
+        };
         fields.push((field, space.fluid));
     }
     let (porosity, connected_porosity, percolation_diameter_m) =
@@ -105,6 +127,7 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
         permeability: fields[0].permeability.clone(),
         permeability_by_axis: fields.iter().map(|f| f.permeability.clone()).collect(),
         flow: fields.iter().map(|f| f.summary.clone()).collect(),
+        filtration,
         timings_s: Timings {
             output: t.elapsed().as_secs_f64(),
             total: start.elapsed().as_secs_f64(),

@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# Benchmark: native Stokes solver against OpenFOAM's voxel route (blockMesh + subsetMesh +
+# simpleFoam, SIMPLEC + GAMG, stopped on flow-rate stagnation) on the same voxels, in one run.
+# Prints one table: geometry, fluid cells, native time (median of $RUNS), OpenFOAM time (median
+# of $FOAM_RUNS), ratio, both k and their difference.
+# Usage: scripts/bench-flow.sh [sizes...]   (cells per SC cell; default "40"; 80 takes ~30 min
+# for simpleFoam on this 2-core machine)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+sizes=("${@:-40}")
+runs="${RUNS:-3}"
+foam_runs="${FOAM_RUNS:-1}"
+cargo build --release --quiet
+bin="$PWD/target/release/poretrap"
+work=$(mktemp -d /tmp/poretrap-bench-flow.XXXXXX)
+berea="${PORETRAP_SHARED_DATA:-$PWD/../shared/data}/berea/berea_200_crop.raw.gz"
+
+median() { sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
+field() { python3 -c "import json,sys; r=json.load(open(sys.argv[1])); print(eval(sys.argv[2]))" "$@"; }
+
+# scene NAME IMAGE-SECTION SIDES
+run_scene() {
+  local name=$1 image=$2 sides=$3
+  local dir="$work/$name"   # OpenFOAM refuses paths with spaces or special characters
+  mkdir -p "$dir"
+  for solver in native openfoam; do
+    printf 'version: 1\nname: %s\nimage: %s\nflow:\n  solver: %s\n  sides: %s\n' \
+      "$name" "$image" "$solver" "$sides" > "$dir/$solver.yaml"
+  done
+  local t_native=() t_foam=()
+  for i in $(seq "$runs"); do
+    local s=$(date +%s.%N)
+    "$bin" run "$dir/native.yaml" --out "$dir/native-$i" -q > /dev/null
+    t_native+=("$(echo "$(date +%s.%N) - $s" | bc)")
+  done
+  for i in $(seq "$foam_runs"); do
+    local s=$(date +%s.%N)
+    "$bin" run "$dir/openfoam.yaml" --out "$dir/openfoam-$i" -q > /dev/null
+    t_foam+=("$(echo "$(date +%s.%N) - $s" | bc)")
+  done
+  local tn tf kn kf cells
+  tn=$(printf '%s\n' "${t_native[@]}" | median)
+  tf=$(printf '%s\n' "${t_foam[@]}" | median)
+  kn=$(field "$dir/native-1/results.json" "r['permeability']['k_m2']")
+  kf=$(field "$dir/openfoam-1/results.json" "r['permeability']['k_m2']")
+  cells=$(field "$dir/native-1/results.json" "r['flow'][0]['fluid_voxels']")
+  printf '%-26s %9s %10.3f %12.2f %8.1f %13.6e %13.6e %+8.3f%%\n' "$name" "$cells" "$tn" "$tf" \
+    "$(echo "$tf / $tn" | bc -l)" "$kn" "$kf" "$(echo "($kn / $kf - 1) * 100" | bc -l)"
+}
+
+printf '%-26s %9s %10s %12s %8s %13s %13s %9s\n' geometry cells native_s openfoam_s ratio \
+  k_native_m2 k_openfoam_m2 diff
+for n in "${sizes[@]}"; do
+  for c in 0.216 0.125; do
+    "$bin" generate sc-array --solid-fraction "$c" --cell-voxels "$n" --voxel-size "10 um" \
+      --out "$work/sc_${c}_$n.mhd" > /dev/null
+    run_scene "sc_c${c}_${n}cube" "{ path: $work/sc_${c}_$n.mhd }" symmetry
+  done
+done
+if [ -f "$berea" ]; then
+  run_scene "berea_crop_40cube_at80" \
+    "{ path: $berea, dims: [200, 200, 200], voxel_size: 5.345 um, crop: { origin: [80, 80, 80], size: [40, 40, 40] } }" wall
+else
+  echo "skipping Berea: $berea not found"
+fi
+echo "machine: $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg); $(date -u +%F)"
+rm -rf "$work"

@@ -1,0 +1,111 @@
+//! The `particles` and `coupling` sections: what is injected and how the particle and flow
+//! solvers are coupled.
+
+use super::quantity::{Density, Fraction, Length, Modulus, Time, Velocity};
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// Which particle solver moves the particles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ParticleSolverName {
+    /// The built-in DEM with exact Stokes drag (the default).
+    #[default]
+    Native,
+}
+
+/// The injected particles.
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ParticlesSection {
+    /// native (default).
+    #[serde(default)]
+    pub solver: ParticleSolverName,
+    /// Particle diameter (the median when `diameter_sigma_ln` is set), e.g. "10 um".
+    pub diameter: Length,
+    /// Standard deviation of ln d for a lognormal size distribution; absent: one size.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diameter_sigma_ln: Option<f64>,
+    /// Particle density. Default "2650 kg/m3" (quartz).
+    #[serde(default = "default_particle_density")]
+    pub density: Density,
+    /// Injected volume concentration c, e.g. "0.5 %".
+    pub concentration: Fraction,
+    /// Young's modulus used for contacts, reduced from the real ~70 GPa so the contact step is
+    /// affordable (PHYSICS.md §4). Default "5 MPa".
+    #[serde(default = "default_modulus")]
+    pub youngs_modulus: Modulus,
+    /// Poisson's ratio. Default 0.3.
+    #[serde(default = "default_poisson")]
+    pub poisson: f64,
+    /// Coefficient of restitution. Default 0.5.
+    #[serde(default = "default_restitution")]
+    pub restitution: f64,
+    /// Coulomb friction coefficient. Default 0.5.
+    #[serde(default = "default_friction")]
+    pub friction: f64,
+    /// Gravity along −z (9.81 m/s²) with buoyancy. Default true.
+    #[serde(default = "default_true")]
+    pub gravity: bool,
+}
+
+fn default_particle_density() -> Density {
+    Density::default_of("2650 kg/m3")
+}
+fn default_modulus() -> Modulus {
+    Modulus::default_of("5 MPa")
+}
+fn default_poisson() -> f64 {
+    0.3
+}
+fn default_restitution() -> f64 {
+    0.5
+}
+fn default_friction() -> f64 {
+    0.5
+}
+fn default_true() -> bool {
+    true
+}
+
+/// How the flow and the particles are advanced together.
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CouplingSection {
+    /// Darcy (superficial) velocity of the injection, constant rate: the Stokes field is scaled
+    /// to it. Default "0.1 mm/s".
+    #[serde(default = "default_darcy_velocity")]
+    pub darcy_velocity: Velocity,
+    /// Pore volumes of suspension to inject. Default 1.
+    #[serde(default = "default_pore_volumes")]
+    pub pore_volumes: f64,
+    /// Coupling interval: particles advance this long between exchanges. Default: 1/50 of
+    /// the time to inject one pore volume.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interval: Option<Time>,
+    /// Retained particle volume, as a fraction of the pore volume, that triggers painting the
+    /// retained particles into the pore space and re-solving the flow. Default 0.001.
+    #[serde(default = "default_flow_update")]
+    pub flow_update: f64,
+}
+
+impl Default for CouplingSection {
+    fn default() -> Self {
+        CouplingSection {
+            darcy_velocity: default_darcy_velocity(),
+            pore_volumes: default_pore_volumes(),
+            interval: None,
+            flow_update: default_flow_update(),
+        }
+    }
+}
+
+fn default_darcy_velocity() -> Velocity {
+    Velocity::default_of("0.1 mm/s")
+}
+fn default_pore_volumes() -> f64 {
+    1.0
+}
+fn default_flow_update() -> f64 {
+    1e-3
+}

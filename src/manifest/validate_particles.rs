@@ -1,0 +1,128 @@
+//! Checks of the `particles` and `coupling` sections, and the DEM parameters built from them.
+
+use super::raw_particles::{CouplingSection, ParticlesSection};
+use crate::native::dem::{DemParams, SizeDistribution};
+use crate::pipeline::plan::{FlowPlan, ParticlePlan};
+
+pub fn validate_particles(
+    p: &ParticlesSection,
+    c: &CouplingSection,
+    flow: &FlowPlan,
+    seed: u64,
+) -> Result<ParticlePlan, String> {
+    let d = p.diameter.si;
+    if d <= 0.0 {
+        return Err(format!(
+            "particles.diameter: expected a positive length, got '{}'",
+            p.diameter.text
+        ));
+    }
+    let diameter = match p.diameter_sigma_ln {
+        None => SizeDistribution::Constant(d),
+        Some(s) if s > 0.0 && s < 2.0 => SizeDistribution::LogNormal {
+            median: d,
+            sigma_ln: s,
+            min: d * (-3.0 * s).exp(),
+            max: d * (3.0 * s).exp(),
+        },
+        Some(s) => {
+            return Err(format!(
+                "particles.diameter_sigma_ln: expected a standard deviation of ln d between 0 and 2, got {s}"
+            ))
+        }
+    };
+    let conc = p.concentration.si;
+    if !(conc > 0.0 && conc <= 0.3) {
+        return Err(format!(
+            "particles.concentration: expected a volume fraction above 0 and at most 30 %, got '{}'",
+            p.concentration.text
+        ));
+    }
+    if p.density.si <= 0.0 {
+        return Err(format!(
+            "particles.density: expected a positive density, got '{}'",
+            p.density.text
+        ));
+    }
+    if p.youngs_modulus.si <= 0.0 {
+        return Err(format!(
+            "particles.youngs_modulus: expected a positive modulus, got '{}'",
+            p.youngs_modulus.text
+        ));
+    }
+    if !(p.poisson > 0.0 && p.poisson < 0.5) {
+        return Err(format!(
+            "particles.poisson: expected a Poisson ratio between 0 and 0.5, got {}",
+            p.poisson
+        ));
+    }
+    if !(p.restitution > 0.0 && p.restitution <= 1.0) {
+        return Err(format!(
+            "particles.restitution: expected a coefficient of restitution in (0, 1], got {}",
+            p.restitution
+        ));
+    }
+    if p.friction < 0.0 {
+        return Err(format!(
+            "particles.friction: expected a friction coefficient >= 0, got {}",
+            p.friction
+        ));
+    }
+    if c.darcy_velocity.si <= 0.0 {
+        return Err(format!(
+            "coupling.darcy_velocity: expected a positive velocity, got '{}'",
+            c.darcy_velocity.text
+        ));
+    }
+    if c.pore_volumes.is_nan() || c.pore_volumes <= 0.0 {
+        return Err(format!(
+            "coupling.pore_volumes: expected a positive number, got {}",
+            c.pore_volumes
+        ));
+    }
+    if !(c.flow_update > 0.0 && c.flow_update < 1.0) {
+        return Err(format!(
+            "coupling.flow_update: expected a fraction of the pore volume between 0 and 1, got {}",
+            c.flow_update
+        ));
+    }
+    if let Some(t) = &c.interval {
+        if t.si <= 0.0 {
+            return Err(format!(
+                "coupling.interval: expected a positive time, got '{}'",
+                t.text
+            ));
+        }
+    }
+    if flow.axes.len() != 1 {
+        return Err(
+            "flow.axis: a run with particles needs one flow axis (x, y or z), not all".into(),
+        );
+    }
+    let dem = DemParams {
+        density: p.density.si,
+        diameter,
+        youngs_modulus: p.youngs_modulus.si,
+        poisson: p.poisson,
+        restitution: p.restitution,
+        friction: p.friction,
+        fluid_viscosity: flow.viscosity,
+        fluid_density: flow.density,
+        gravity: if p.gravity {
+            [0.0, 0.0, -9.81]
+        } else {
+            [0.0; 3]
+        },
+        seed,
+        ..DemParams::default()
+    };
+    dem.validate().map_err(|e| format!("particles: {e}"))?;
+    Ok(ParticlePlan {
+        dem,
+        concentration: conc,
+        darcy_velocity: c.darcy_velocity.si,
+        pore_volumes: c.pore_volumes,
+        interval: c.interval.as_ref().map(|t| t.si),
+        flow_update: c.flow_update,
+    })
+}

@@ -1,0 +1,265 @@
+//! Stage 3: particles injected into the flow and coupled to it (native flow + native DEM);
+//! the per-particle record (events.csv), the interval table, and the filtration summary.
+
+use super::flow_stage::{stokes_params, FlowOutcome};
+use super::plan::{FlowPlan, ParticlePlan};
+use crate::coupling::native::{NativeFlow, NativeParticles};
+use crate::coupling::run::{run_loop, CoupledRun, IntervalRecord, Schedule};
+use crate::coupling::{Balance, FlowSolver};
+use crate::geom::Axis;
+use crate::image::voxel::PoreMask;
+use crate::native::dem::{EventKind, Mechanism};
+use crate::post::lambda::{lambda_from_effluent, lambda_from_profile, Estimate};
+use crate::progress::Stage;
+use anyhow::{bail, Result};
+use serde::Serialize;
+
+/// results.json → filtration.
+#[derive(Debug, Serialize)]
+pub struct Filtration {
+    #[serde(flatten)]
+    pub balance: Balance,
+    pub mechanisms: Mechanisms,
+    pub lambda: LambdaEstimates,
+    pub pore_volumes_injected: f64,
+    pub flow_solves: usize,
+    /// Time at which the pore space stopped percolating, s (absent: it did not clog).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clogged_at_s: Option<f64>,
+    /// Permeability at the end over the clean value.
+    pub final_k_over_k0: f64,
+}
+
+#[derive(Debug, Default, Serialize)]
+pub struct Mechanisms {
+    pub straining: u64,
+    pub bridging: u64,
+    pub deposition: u64,
+}
+
+/// λ (1/m) from the effluent and from the retention profile, 95 % intervals.
+#[derive(Debug, Serialize)]
+pub struct LambdaEstimates {
+    pub effluent_per_m: Option<Estimate>,
+    pub profile_per_m: Option<Estimate>,
+}
+
+/// Everything the particle stage hands back to the run.
+pub struct ParticleOutcome {
+    pub clean_flow: FlowOutcome,
+    pub run: CoupledRun,
+    pub filtration: Filtration,
+}
+
+/// Solve the clean flow, then run the coupling loop.
+pub fn run_particles(
+    fluid: &PoreMask,
+    flow_plan: &FlowPlan,
+    particles: &ParticlePlan,
+    axis: Axis,
+) -> Result<ParticleOutcome> {
+    if flow_plan.solver != super::plan::FlowSolverKind::Native {
+        bail!(
+            "particles: coupled runs use the native flow solver for now; set flow.solver: native"
+        );
+    }
+    let mut flow_solver = NativeFlow::new(stokes_params(flow_plan, axis), particles.darcy_velocity);
+    let stage = Stage::start(&format!("clean-bed Stokes flow along {axis}"));
+    let flow = flow_solver.solve(fluid)?;
+    stage.finish();
+    let clean_flow = flow_solver
+        .last_field()
+        .map(super::flow_stage::outcome_of_native)
+        .expect("solved");
+    let k0 = flow.permeability();
+    let length = fluid.dims[axis.index()] as f64 * fluid.voxel_size;
+    let porosity = fluid.porosity();
+    let pore_volume_time = porosity * length / particles.darcy_velocity;
+    let duration = particles.pore_volumes * pore_volume_time;
+    let schedule = Schedule {
+        axis,
+        interval: particles.interval.unwrap_or(pore_volume_time / 50.0),
+        duration,
+        flow_update: particles.flow_update,
+        pore_volume_time,
+    };
+    let mut solver = NativeParticles::new(
+        particles.dem.clone(),
+        fluid,
+        flow.as_ref(),
+        axis,
+        particles.concentration,
+    )?;
+    let stage = Stage::start("particles");
+    let run = run_loop(
+        fluid,
+        &schedule,
+        &mut flow_solver,
+        flow,
+        &mut solver,
+        |r: &IntervalRecord| {
+            stage.note(&format!(
+                "{:.2} PV, injected {}, exited {}, retained {}",
+                r.pore_volumes, r.balance.injected, r.balance.exited, r.balance.retained
+            ));
+        },
+    )?;
+    stage.finish();
+    let filtration = summarise(
+        &run,
+        solver.balance_now(),
+        length,
+        axis,
+        k0,
+        schedule.pore_volume_time,
+    );
+    Ok(ParticleOutcome {
+        clean_flow,
+        run,
+        filtration,
+    })
+}
+
+fn summarise(
+    run: &CoupledRun,
+    balance: Balance,
+    length: f64,
+    axis: Axis,
+    k0: f64,
+    pv_time: f64,
+) -> Filtration {
+    let mut mechanisms = Mechanisms::default();
+    let mut positions = Vec::new();
+    let fates = final_fates(run);
+    for fate in fates.values() {
+        if let Fate::Retained {
+            mechanism,
+            position,
+            ..
+        } = fate
+        {
+            match mechanism {
+                Mechanism::Straining => mechanisms.straining += 1,
+                Mechanism::Bridging => mechanisms.bridging += 1,
+                Mechanism::Deposition => mechanisms.deposition += 1,
+            }
+            positions.push(position[axis.index()].clamp(0.0, length));
+        }
+    }
+    let exited = fates
+        .values()
+        .filter(|f| matches!(f, Fate::Exited { .. }))
+        .count();
+    let last = run.intervals.last();
+    Filtration {
+        balance,
+        mechanisms,
+        lambda: LambdaEstimates {
+            effluent_per_m: lambda_from_effluent(exited, positions.len(), length),
+            profile_per_m: lambda_from_profile(&positions, length),
+        },
+        pore_volumes_injected: last.map(|r| r.time_s / pv_time).unwrap_or(0.0),
+        flow_solves: run.flow_solves,
+        clogged_at_s: run.clogged_at,
+        final_k_over_k0: last.map(|r| r.permeability_m2 / k0).unwrap_or(1.0),
+    }
+}
+
+/// What finally happened to a particle.
+#[derive(Clone, Copy, Debug)]
+pub enum Fate {
+    InFlight,
+    Exited {
+        time: f64,
+        position: [f64; 3],
+    },
+    Retained {
+        time: f64,
+        position: [f64; 3],
+        mechanism: Mechanism,
+    },
+}
+
+/// Per particle id: (diameter, injection time, final fate), from the event record.
+pub fn final_fates(run: &CoupledRun) -> std::collections::BTreeMap<u64, Fate> {
+    let mut fates = std::collections::BTreeMap::new();
+    for e in &run.events {
+        let fate = match e.kind {
+            EventKind::Injected | EventKind::Released => Fate::InFlight,
+            EventKind::Exited => Fate::Exited {
+                time: e.time,
+                position: e.position,
+            },
+            EventKind::Retained(mechanism) => Fate::Retained {
+                time: e.time,
+                position: e.position,
+                mechanism,
+            },
+        };
+        fates.insert(e.id, fate);
+    }
+    fates
+}
+
+/// events.csv: one row per injected particle.
+pub fn events_csv(run: &CoupledRun) -> String {
+    let mut injected = std::collections::BTreeMap::new();
+    for e in &run.events {
+        if e.kind == EventKind::Injected {
+            injected.insert(e.id, (e.diameter, e.time));
+        }
+    }
+    let fates = final_fates(run);
+    let mut csv = String::from("id,diameter_m,injected_s,fate,fate_s,x_m,y_m,z_m,mechanism\n");
+    for (id, (d, t0)) in &injected {
+        let (fate, t, p, m) = match fates.get(id) {
+            Some(Fate::Exited { time, position }) => ("exited", Some(*time), Some(*position), ""),
+            Some(Fate::Retained {
+                time,
+                position,
+                mechanism,
+            }) => (
+                "retained",
+                Some(*time),
+                Some(*position),
+                match mechanism {
+                    Mechanism::Straining => "straining",
+                    Mechanism::Bridging => "bridging",
+                    Mechanism::Deposition => "deposition",
+                },
+            ),
+            _ => ("in_flight", None, None, ""),
+        };
+        let num = |v: Option<f64>| v.map(|v| format!("{v:e}")).unwrap_or_default();
+        csv.push_str(&format!(
+            "{id},{d:e},{t0:e},{fate},{},{},{},{},{m}\n",
+            num(t),
+            num(p.map(|p| p[0])),
+            num(p.map(|p| p[1])),
+            num(p.map(|p| p[2]))
+        ));
+    }
+    csv
+}
+
+/// tables/intervals.csv.
+pub fn intervals_csv(run: &CoupledRun) -> String {
+    let mut csv = String::from(
+        "time_s,pore_volumes,injected,exited,retained,in_flight,permeability_m2,pressure_drop_pa,painted_voxels\n",
+    );
+    for r in &run.intervals {
+        csv.push_str(&format!(
+            "{:e},{:.6},{},{},{},{},{:e},{:e},{}\n",
+            r.time_s,
+            r.pore_volumes,
+            r.balance.injected,
+            r.balance.exited,
+            r.balance.retained,
+            r.balance.in_flight,
+            r.permeability_m2,
+            r.pressure_drop_pa,
+            r.painted_voxels
+        ));
+    }
+    csv
+}

@@ -31,12 +31,12 @@ run_scene() {
   for i in $(seq "$runs"); do
     local s=$(date +%s.%N)
     "$bin" run "$dir/native.yaml" --out "$dir/native-$i" -q > /dev/null
-    t_native+=("$(echo "$(date +%s.%N) - $s" | bc)")
+    t_native+=("$(python3 -c "import sys,time; print(time.time() - float(sys.argv[1]))" "$s")")
   done
   for i in $(seq "$foam_runs"); do
     local s=$(date +%s.%N)
     "$bin" run "$dir/openfoam.yaml" --out "$dir/openfoam-$i" -q > /dev/null
-    t_foam+=("$(echo "$(date +%s.%N) - $s" | bc)")
+    t_foam+=("$(python3 -c "import sys,time; print(time.time() - float(sys.argv[1]))" "$s")")
   done
   local tn tf kn kf cells
   tn=$(printf '%s\n' "${t_native[@]}" | median)
@@ -44,8 +44,8 @@ run_scene() {
   kn=$(field "$dir/native-1/results.json" "r['permeability']['k_m2']")
   kf=$(field "$dir/openfoam-1/results.json" "r['permeability']['k_m2']")
   cells=$(field "$dir/native-1/results.json" "r['flow'][0]['fluid_voxels']")
-  printf '%-26s %9s %10.3f %12.2f %8.1f %13.6e %13.6e %+8.3f%%\n' "$name" "$cells" "$tn" "$tf" \
-    "$(echo "$tf / $tn" | bc -l)" "$kn" "$kf" "$(echo "($kn / $kf - 1) * 100" | bc -l)"
+  python3 -c "import sys; n,c,tn,tf,kn,kf=sys.argv[1:]; tn,tf,kn,kf=map(float,(tn,tf,kn,kf)); print(f'{n:<26} {c:>9} {tn:10.3f} {tf:12.2f} {tf/tn:8.1f} {kn:13.6e} {kf:13.6e} {100*(kn/kf-1):+8.3f}%')" \
+    "$name" "$cells" "$tn" "$tf" "$kn" "$kf"
 }
 
 printf '%-26s %9s %10s %12s %8s %13s %13s %9s\n' geometry cells native_s openfoam_s ratio \

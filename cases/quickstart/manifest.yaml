@@ -13,12 +13,12 @@ flow:
   axis: x
   pressure_drop: 1 Pa
   fluid: { viscosity: 1 mPa s, density: 1000 kg/m3 }
-# 10 µm quartz particles at 5 % by volume, injected at a Darcy velocity of 1 mm/s for one pore
-# volume (about 1100 particles); retained particles clog the pore space as they are caught.
+# 10 µm quartz particles at 2 % by volume, injected at a Darcy velocity of 1 mm/s for one pore
+# volume (about 440 particles); retained particles clog the pore space as they are caught.
 particles:
   diameter: 10 um
   density: 2650 kg/m3
-  concentration: 5 %
+  concentration: 2 %
 coupling:
   darcy_velocity: 1 mm/s
   pore_volumes: 1

@@ -59,8 +59,10 @@ fn solve(foam: &Openfoam, name: &str, m: &PoreMask, spec: &CaseSpec) -> (FoamCas
             );
         }
     };
+    // A hung solver fails the test instead of stalling the suite.
     let opts = RunOptions {
         progress: Some(&mut report),
+        solver_timeout: Some(std::time::Duration::from_secs(600)),
         ..RunOptions::default()
     };
     let rt = tokio::runtime::Runtime::new().unwrap();

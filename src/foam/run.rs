@@ -366,6 +366,7 @@ pub async fn run_case(
         solver = solver.timeout(st);
     }
     let mut watch = StagnationWatch::new(case.spec.stagnation);
+    let control_dict = dir.join("system").join("controlDict");
     let mut iteration = 0u64;
     let mut signalled = false;
     let progress = &mut opts.progress;
@@ -382,6 +383,14 @@ pub async fn run_case(
                 }
                 if watch.push(q) && !signalled {
                     signalled = true;
+                    if parallel {
+                        // A signal reaches the ranks at different iterations and they deadlock
+                        // in the next reduction (seen with mpirun -np 2). Setting stopAt in
+                        // controlDict instead is read by the master and broadcast, so every
+                        // rank stops at the same time step (runTimeModifiable true).
+                        stop_at_write_now(&control_dict);
+                        return LineAction::Continue;
+                    }
                     // stopAtWriteNowSignal 10 in controlDict: write and stop after this iteration.
                     return LineAction::Signal(libc::SIGUSR1);
                 }
@@ -531,5 +540,28 @@ mod tests {
             "OpenFOAM not found: simpleFoam is not on PATH; install Debian's openfoam package \
              (apt-get install --no-install-recommends openfoam) or set flow.openfoam_dir"
         );
+    }
+}
+
+/// Rewrite the `stopAt` entry of a running case's controlDict to `writeNow` (atomically, so
+/// the solver never reads half a file).
+fn stop_at_write_now(control_dict: &Path) {
+    let Ok(text) = std::fs::read_to_string(control_dict) else {
+        return;
+    };
+    let edited: String = text
+        .lines()
+        .map(|l| {
+            if l.trim_start().starts_with("stopAt ") {
+                "stopAt          writeNow; // set by poretrap: the flow rate stagnated".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let tmp = control_dict.with_extension("poretrap-tmp");
+    if std::fs::write(&tmp, edited + "\n").is_ok() {
+        let _ = std::fs::rename(&tmp, control_dict);
     }
 }

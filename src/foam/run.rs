@@ -502,6 +502,29 @@ fn io<T>(r: std::io::Result<T>, path: &Path) -> Result<T, FoamError> {
     })
 }
 
+/// Rewrite the `stopAt` entry of a running case's controlDict to `writeNow` (atomically, so
+/// the solver never reads half a file).
+fn stop_at_write_now(control_dict: &Path) {
+    let Ok(text) = std::fs::read_to_string(control_dict) else {
+        return;
+    };
+    let edited: String = text
+        .lines()
+        .map(|l| {
+            if l.trim_start().starts_with("stopAt ") {
+                "stopAt          writeNow; // set by poretrap: the flow rate stagnated".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let tmp = control_dict.with_extension("poretrap-tmp");
+    if std::fs::write(&tmp, edited + "\n").is_ok() {
+        let _ = std::fs::rename(&tmp, control_dict);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -540,28 +563,5 @@ mod tests {
             "OpenFOAM not found: simpleFoam is not on PATH; install Debian's openfoam package \
              (apt-get install --no-install-recommends openfoam) or set flow.openfoam_dir"
         );
-    }
-}
-
-/// Rewrite the `stopAt` entry of a running case's controlDict to `writeNow` (atomically, so
-/// the solver never reads half a file).
-fn stop_at_write_now(control_dict: &Path) {
-    let Ok(text) = std::fs::read_to_string(control_dict) else {
-        return;
-    };
-    let edited: String = text
-        .lines()
-        .map(|l| {
-            if l.trim_start().starts_with("stopAt ") {
-                "stopAt          writeNow; // set by poretrap: the flow rate stagnated".to_string()
-            } else {
-                l.to_string()
-            }
-        })
-        .collect::<Vec<_>>()
-        .join("\n");
-    let tmp = control_dict.with_extension("poretrap-tmp");
-    if std::fs::write(&tmp, edited + "\n").is_ok() {
-        let _ = std::fs::rename(&tmp, control_dict);
     }
 }

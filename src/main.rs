@@ -20,6 +20,8 @@ struct Cli {
 enum Command {
     /// Run the pipeline of a manifest and write its results into --out.
     Run(cli::run::Args),
+    /// Print the physics a particle scene needs, each choice with the number behind it.
+    Plan(cli::plan::Args),
     /// Validate a manifest and the image it names; print the resolved plan's summary.
     Check(cli::check::Args),
     /// Porosity, connectivity, percolation and percolation diameters of an image.
@@ -38,6 +40,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(a) => cli::run::run(a),
         Command::Check(a) => cli::check::run(a),
+        Command::Plan(a) => cli::plan::run(a),
         Command::Inspect(a) => cli::inspect::run(a),
         Command::Generate(a) => cli::generate::run(a),
         Command::Doctor(a) => cli::doctor::run(a),

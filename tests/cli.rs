@@ -245,3 +245,35 @@ fn schema_lists_the_manifest_sections() {
         assert!(props.get(key).is_some(), "schema lacks {key}");
     }
 }
+
+#[test]
+fn plan_prints_the_scene_numbers_of_the_quickstart() {
+    let dir = tempfile::tempdir().unwrap();
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/quickstart/manifest.yaml");
+    let manifest = manifest.to_str().unwrap();
+    let o = poretrap(dir.path(), &["plan", manifest, "--json"]);
+    assert_eq!(o.status, Some(0), "{}", o.stderr);
+    let v: serde_json::Value = serde_json::from_str(&o.stdout).unwrap();
+    let n = &v["numbers"];
+    // τ_p = ρ_p d² / (18 μ) = 2650 · (10 µm)² / (18 · 1 mPa s).
+    let tau = n["tau_p"].as_f64().unwrap();
+    assert!((tau / (2650.0 * 1e-10 / 18e-3) - 1.0).abs() < 1e-9, "{tau}");
+    assert!(n["re_pore"].as_f64().unwrap() < 0.1);
+    assert!(v["choices"].as_array().unwrap().len() >= 8);
+}
+
+#[test]
+fn plan_without_particles_says_why() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "a.raw", &[0u8; 1000]);
+    write(
+        dir.path(),
+        "m.yaml",
+        b"version: 1\nname: x\nimage: { path: a.raw, dims: [10, 10, 10], voxel_size: 1 um }\n",
+    );
+    expect_error(
+        dir.path(),
+        &["plan", "m.yaml"],
+        "m.yaml: particles: the manifest has no particles section; `plan` describes particle scenes (a flow-only run needs no choices)",
+    );
+}

@@ -5,6 +5,7 @@ pub mod doctor;
 pub mod generate;
 pub mod image_args;
 pub mod inspect;
+pub mod plan;
 pub mod run;
 
 /// Parse "200,200,200" (or "200x200x200") as voxel dims.

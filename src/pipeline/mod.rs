@@ -8,5 +8,6 @@ pub mod particle_stage;
 pub mod plan;
 pub mod provenance;
 pub mod run;
+pub mod scene_plan;
 
 pub use plan::Plan;

@@ -6,6 +6,7 @@
 //! sphere of radius a with the wall is a − φ(centre).
 
 use crate::geom::{linear, Axis, Dims};
+use crate::image::distance::{signed_solid_distance, Outside};
 use crate::image::voxel::PoreMask;
 
 /// Signed distance field of the solid phase on the voxel grid of a pore mask.
@@ -33,37 +34,18 @@ impl WallField {
         Self::build(mask, closed)
     }
 
+    /// φ from the project's exact EDT (`image::distance::signed_solid_distance`), in m. A
+    /// region with no solid at all (infinite distance) is capped at the box's size.
     fn build(mask: &PoreMask, closed: [bool; 3]) -> WallField {
         let d = mask.dims;
-        let pad: [usize; 3] = std::array::from_fn(|k| closed[k] as usize);
-        let pd: Dims = std::array::from_fn(|k| d[k] + 2 * pad[k]);
-        let n = pd[0] * pd[1] * pd[2];
-        let mut pore = vec![false; n];
-        for k in 0..d[2] {
-            for j in 0..d[1] {
-                for i in 0..d[0] {
-                    pore[linear(pd, i + pad[0], j + pad[1], k + pad[2])] = mask.is_pore(i, j, k);
-                }
-            }
-        }
-        let to_solid = squared_edt(pd, &pore, false);
-        let to_pore = squared_edt(pd, &pore, true);
+        let faces: [[bool; 2]; 3] = std::array::from_fn(|a| [closed[a]; 2]);
         let h = mask.voxel_size;
-        let cap = (pd[0] + pd[1] + pd[2]) as f64;
-        let mut phi = vec![0f32; d[0] * d[1] * d[2]];
-        for k in 0..d[2] {
-            for j in 0..d[1] {
-                for i in 0..d[0] {
-                    let m = linear(pd, i + pad[0], j + pad[1], k + pad[2]);
-                    let s = if pore[m] {
-                        to_solid[m].sqrt().min(cap) - 0.5
-                    } else {
-                        -(to_pore[m].sqrt().min(cap) - 0.5)
-                    };
-                    phi[linear(d, i, j, k)] = (s * h) as f32;
-                }
-            }
-        }
+        let cap = (d[0] + d[1] + d[2]) as f32;
+        let phi = match signed_solid_distance(mask, Outside::Faces(faces)) {
+            Ok(v) => v.into_iter().map(|s| (s.clamp(-cap, cap) as f64 * h) as f32).collect(),
+            // A mask whose pore vector does not match its dims has no walls to offer.
+            Err(_) => vec![0.0; d[0] * d[1] * d[2]],
+        };
         WallField {
             dims: d,
             voxel_size: h,
@@ -151,90 +133,5 @@ impl WallField {
         } else {
             (val, [0.0; 3])
         }
-    }
-}
-
-/// Squared Euclidean distance (voxel units) from every voxel to the nearest voxel whose
-/// `pore` value equals `feature_is_pore`; exact, separable (Felzenszwalb & Huttenlocher 2012).
-fn squared_edt(d: Dims, pore: &[bool], feature_is_pore: bool) -> Vec<f64> {
-    const INF: f64 = 1e20;
-    let mut g: Vec<f64> = pore
-        .iter()
-        .map(|&p| if p == feature_is_pore { 0.0 } else { INF })
-        .collect();
-    let strides = [1, d[0], d[0] * d[1]];
-    let maxn = d[0].max(d[1]).max(d[2]);
-    let (mut f, mut out, mut v, mut z) = (
-        vec![0.0; maxn],
-        vec![0.0; maxn],
-        vec![0usize; maxn],
-        vec![0.0; maxn + 1],
-    );
-    for axis in 0..3 {
-        let n = d[axis];
-        let s = strides[axis];
-        let (o1, o2) = ((axis + 1) % 3, (axis + 2) % 3);
-        for b in 0..d[o2] {
-            for a in 0..d[o1] {
-                let base = a * strides[o1] + b * strides[o2];
-                for i in 0..n {
-                    f[i] = g[base + i * s];
-                }
-                lower_envelope(&f[..n], &mut out[..n], &mut v, &mut z);
-                for i in 0..n {
-                    g[base + i * s] = out[i];
-                }
-            }
-        }
-    }
-    g
-}
-
-/// 1D squared distance transform: out[q] = min_p (q − p)² + f[p] over the finite f[p]
-/// (values ≥ 1e20 mean "no feature"; a line without features stays at 1e20).
-fn lower_envelope(f: &[f64], out: &mut [f64], v: &mut [usize], z: &mut [f64]) {
-    const INF: f64 = 1e20;
-    let n = f.len();
-    let mut k: isize = -1;
-    for q in 0..n {
-        if f[q] >= INF {
-            continue;
-        }
-        if k < 0 {
-            k = 0;
-            v[0] = q;
-            z[0] = f64::NEG_INFINITY;
-            z[1] = f64::INFINITY;
-            continue;
-        }
-        loop {
-            let ku = k as usize;
-            let p = v[ku];
-            let s =
-                ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q as f64 - p as f64));
-            if s <= z[ku] {
-                k -= 1; // z[0] = −∞, so k never drops below 0 here
-                continue;
-            }
-            let kn = ku + 1;
-            v[kn] = q;
-            z[kn] = s;
-            z[kn + 1] = f64::INFINITY;
-            k = kn as isize;
-            break;
-        }
-    }
-    if k < 0 {
-        out.iter_mut().for_each(|o| *o = INF);
-        return;
-    }
-    let mut k = 0usize;
-    for (q, o) in out.iter_mut().enumerate() {
-        while z[k + 1] < q as f64 {
-            k += 1;
-        }
-        let p = v[k];
-        let dq = q as f64 - p as f64;
-        *o = dq * dq + f[p];
     }
 }

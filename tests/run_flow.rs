@@ -2,27 +2,20 @@
 //! exact reference (Zick & Homsy 1982 for a simple-cubic sphere array, PHYSICS.md §2).
 
 use std::path::Path;
-use std::process::Command;
 
-fn poretrap(dir: &Path, args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_poretrap"))
-        .args(args)
-        .arg("--quiet")
-        .current_dir(dir)
-        .output()
-        .expect("run poretrap");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+mod common;
+use common::poretrap;
+
+fn poretrap_parts(dir: &Path, args: &[&str]) -> (bool, String, String) {
+    let o = poretrap(dir, args);
+    (o.ok(), o.stdout, o.stderr)
 }
 
 #[test]
 fn sc_cell_through_the_whole_pipeline_matches_zick_and_homsy() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let (ok, _, err) = poretrap(
+    let (ok, _, err) = poretrap_parts(
         d,
         &[
             "generate",
@@ -45,7 +38,7 @@ fn sc_cell_through_the_whole_pipeline_matches_zick_and_homsy() {
         "version: 1\nname: sc\nimage: { path: sc.mhd }\nflow:\n  sides: symmetry\n  pressure_drop: 0.5 Pa\n",
     )
     .unwrap();
-    let (ok, out, err) = poretrap(d, &["run", "m.yaml", "--out", "run"]);
+    let (ok, out, err) = poretrap_parts(d, &["run", "m.yaml", "--out", "run"]);
     assert!(ok, "{out}\n{err}");
     for f in [
         "plan.yaml",
@@ -83,7 +76,7 @@ fn sc_cell_through_the_whole_pipeline_matches_zick_and_homsy() {
     ] {
         assert!(plan.contains(key), "plan.yaml lacks {key}:\n{plan}");
     }
-    let (ok, _, err) = poretrap(d, &["run", "run/plan.yaml", "--out", "rerun"]);
+    let (ok, _, err) = poretrap_parts(d, &["run", "run/plan.yaml", "--out", "rerun"]);
     assert!(ok, "rerun of plan.yaml: {err}");
     let r2: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("rerun/results.json")).unwrap())
@@ -108,7 +101,7 @@ fn a_run_that_cannot_start_writes_no_results() {
         "version: 1\nname: slab\nimage: { path: slab.raw, dims: [10, 10, 10], voxel_size: 2 um }\n",
     )
     .unwrap();
-    let (ok, _, err) = poretrap(d, &["run", "m.yaml", "--out", "run"]);
+    let (ok, _, err) = poretrap_parts(d, &["run", "m.yaml", "--out", "run"]);
     assert!(!ok);
     assert!(
         err.starts_with("error: m.yaml: flow.axis: pore space does not percolate along x:"),

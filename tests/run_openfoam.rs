@@ -3,23 +3,13 @@
 //! Homsy. Skips with a message when OpenFOAM is not installed.
 
 use std::path::Path;
-use std::process::Command;
 
-fn poretrap(dir: &Path, args: &[&str]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_poretrap"))
-        .args(args)
-        .arg("--quiet")
-        .current_dir(dir)
-        .output()
-        .expect("run poretrap");
-    (
-        out.status.success(),
-        format!(
-            "{}{}",
-            String::from_utf8_lossy(&out.stdout),
-            String::from_utf8_lossy(&out.stderr)
-        ),
-    )
+mod common;
+use common::poretrap;
+
+fn poretrap_parts(dir: &Path, args: &[&str]) -> (bool, String) {
+    let o = poretrap(dir, args);
+    (o.ok(), o.log())
 }
 
 fn k_of(dir: &Path, run: &str) -> f64 {
@@ -36,7 +26,7 @@ fn native_and_openfoam_agree_on_an_sc_cell() {
     }
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let (ok, log) = poretrap(
+    let (ok, log) = poretrap_parts(
         d,
         &[
             "generate",
@@ -58,7 +48,7 @@ fn native_and_openfoam_agree_on_an_sc_cell() {
             format!("version: 1\nname: sc\nimage: {{ path: sc.mhd }}\nflow:\n  solver: {solver}\n  sides: symmetry\n"),
         )
         .unwrap();
-        let (ok, log) = poretrap(d, &["run", &format!("{solver}.yaml"), "--out", solver]);
+        let (ok, log) = poretrap_parts(d, &["run", &format!("{solver}.yaml"), "--out", solver]);
         assert!(ok, "{solver}: {log}");
     }
     let (k_native, k_foam) = (k_of(d, "native"), k_of(d, "openfoam"));

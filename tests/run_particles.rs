@@ -2,23 +2,13 @@
 //! interval table and in events.csv; the same seed gives the same record.
 
 use std::path::Path;
-use std::process::Command;
 
-fn poretrap(dir: &Path, args: &[&str]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_poretrap"))
-        .args(args)
-        .arg("--quiet")
-        .current_dir(dir)
-        .output()
-        .expect("run poretrap");
-    (
-        out.status.success(),
-        format!(
-            "{}{}",
-            String::from_utf8_lossy(&out.stdout),
-            String::from_utf8_lossy(&out.stderr)
-        ),
-    )
+mod common;
+use common::poretrap;
+
+fn poretrap_parts(dir: &Path, args: &[&str]) -> (bool, String) {
+    let o = poretrap(dir, args);
+    (o.ok(), o.log())
 }
 
 const MANIFEST: &str = "version: 1
@@ -39,7 +29,7 @@ coupling:
 fn a_small_filtration_run_balances_exactly_and_is_deterministic() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let (ok, log) = poretrap(
+    let (ok, log) = poretrap_parts(
         d,
         &[
             "generate",
@@ -59,7 +49,7 @@ fn a_small_filtration_run_balances_exactly_and_is_deterministic() {
     assert!(ok, "{log}");
     std::fs::write(d.join("m.yaml"), MANIFEST).unwrap();
     for out in ["a", "b"] {
-        let (ok, log) = poretrap(d, &["run", "m.yaml", "--out", out]);
+        let (ok, log) = poretrap_parts(d, &["run", "m.yaml", "--out", out]);
         assert!(ok, "{log}");
     }
     let text = std::fs::read_to_string(d.join("a/results.json")).unwrap();

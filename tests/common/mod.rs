@@ -25,3 +25,36 @@ pub fn data_file(rel: &str) -> Option<PathBuf> {
     }
     Some(p)
 }
+
+/// Exit status and both streams of one run of the real binary.
+pub struct Outcome {
+    pub status: Option<i32>,
+    pub stdout: String,
+    pub stderr: String,
+}
+
+impl Outcome {
+    pub fn ok(&self) -> bool {
+        self.status == Some(0)
+    }
+
+    /// Both streams, for assertion messages.
+    pub fn log(&self) -> String {
+        format!("{}{}", self.stdout, self.stderr)
+    }
+}
+
+/// Run `poretrap ARGS --quiet` in `dir`.
+pub fn poretrap(dir: &Path, args: &[&str]) -> Outcome {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_poretrap"))
+        .args(args)
+        .arg("--quiet")
+        .current_dir(dir)
+        .output()
+        .expect("run poretrap");
+    Outcome {
+        status: out.status.code(),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
+}

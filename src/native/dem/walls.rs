@@ -42,7 +42,10 @@ impl WallField {
         let h = mask.voxel_size;
         let cap = (d[0] + d[1] + d[2]) as f32;
         let phi = match signed_solid_distance(mask, Outside::Faces(faces)) {
-            Ok(v) => v.into_iter().map(|s| (s.clamp(-cap, cap) as f64 * h) as f32).collect(),
+            Ok(v) => v
+                .into_iter()
+                .map(|s| (s.clamp(-cap, cap) as f64 * h) as f32)
+                .collect(),
             // A mask whose pore vector does not match its dims has no walls to offer.
             Err(_) => vec![0.0; d[0] * d[1] * d[2]],
         };

@@ -32,4 +32,14 @@ cargo fmt --all -- --check
 log "cargo clippy"
 cargo clippy --all-targets --quiet -- -D warnings
 log "cargo test"
-cargo test --all-targets 2>&1
+# Examples are benchmarks: built by clippy above, not run here.
+out=$(mktemp)
+set +e
+cargo test --lib --bins --tests 2>&1 | tee "$out"
+status=${PIPESTATUS[0]}
+set -e
+# One closing line for the whole suite, summed over every test binary.
+awk '/^test result:/ { p += $4; f += $6; i += $8 }
+     END { printf "total: %d passed, %d failed, %d skipped\n", p, f, i }' "$out"
+rm -f "$out"
+exit "$status"

@@ -12,7 +12,6 @@ need=()
 want() { command -v "$1" >/dev/null 2>&1 || need+=("$2"); }
 want_file() { [ -e "$1" ] || need+=("$2"); }
 want cc gcc
-want pkg-config pkg-config
 want_file /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf fonts-dejavu-core   # plot labels
 want simpleFoam openfoam       # external flow path (../shared/SOLVERS.md)
 want mpirun openmpi-bin        # decomposed OpenFOAM runs

@@ -128,7 +128,7 @@ fn main() {
     let duration: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(2e-3);
     let h = 4e-6;
     let mask = sphere_array([128, 64, 64], h, 64e-6, 22e-6);
-    let walls = WallField::from_mask(&mask);
+    let walls = WallField::from_mask(&mask).unwrap();
     let u: f64 = std::env::var("DEM_U")
         .ok()
         .and_then(|v| v.parse().ok())

@@ -7,7 +7,7 @@ use crate::geom::Axis;
 use crate::image::pore_space::{PoreSpace, PoreSpaceError};
 use crate::image::voxel::PoreMask;
 use crate::native::dem::{ParticleEvent, WallField};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use serde::Serialize;
 
 /// When to stop and when to re-solve.
@@ -61,7 +61,8 @@ pub fn run_loop(
     mut on_interval: impl FnMut(&IntervalRecord),
 ) -> Result<CoupledRun> {
     let pore_volume = clean.pore.iter().filter(|&&p| p).count() as f64 * clean.voxel_size.powi(3);
-    let mut walls = WallField::from_mask_closed(clean, schedule.axis);
+    let mut walls =
+        WallField::from_mask_closed(clean, schedule.axis).context("particles: pore walls")?;
     let mut events = Vec::new();
     let mut intervals = Vec::new();
     let mut t = 0.0;
@@ -89,7 +90,8 @@ pub fn run_loop(
                 Ok(space) => {
                     flow = flow_solver.solve(&space.fluid)?;
                     flow_solves += 1;
-                    walls = WallField::from_mask_closed(&painted, schedule.axis);
+                    walls = WallField::from_mask_closed(&painted, schedule.axis)
+                        .context("particles: pore walls after painting")?;
                     particles.flow_changed(flow.as_ref(), &mut events);
                     painted_volume = retained_volume;
                     painted_voxels = n;

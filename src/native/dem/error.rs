@@ -17,4 +17,7 @@ pub enum DemError {
     /// The pore mask has no voxels.
     #[error("empty pore mask (dims {dims:?})")]
     EmptyMask { dims: [usize; 3] },
+    /// The pore mask cannot give a wall field (its voxels do not match its dims).
+    #[error("pore mask unusable for walls: {0}")]
+    BadMask(String),
 }

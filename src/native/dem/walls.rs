@@ -5,6 +5,7 @@
 //! −h/2. The wall normal is ∇φ/|∇φ| of the interpolant (points into the pore); the overlap of a
 //! sphere of radius a with the wall is a − φ(centre).
 
+use super::error::DemError;
 use crate::geom::{linear, Axis, Dims};
 use crate::image::distance::{signed_solid_distance, Outside};
 use crate::image::voxel::PoreMask;
@@ -22,13 +23,13 @@ pub struct WallField {
 impl WallField {
     /// Signed distance from a pore mask with an exact EDT; outside the image counts as pore (no
     /// walls at the box faces). Use [`WallField::from_mask_closed`] for walled sides.
-    pub fn from_mask(mask: &PoreMask) -> WallField {
+    pub fn from_mask(mask: &PoreMask) -> Result<WallField, DemError> {
         Self::build(mask, [false; 3])
     }
 
     /// As [`WallField::from_mask`], with solid beyond the four box faces normal to the axes other
     /// than `open_axis` (the flow axis keeps open inlet and outlet faces).
-    pub fn from_mask_closed(mask: &PoreMask, open_axis: Axis) -> WallField {
+    pub fn from_mask_closed(mask: &PoreMask, open_axis: Axis) -> Result<WallField, DemError> {
         let mut closed = [true; 3];
         closed[open_axis.index()] = false;
         Self::build(mask, closed)
@@ -36,24 +37,21 @@ impl WallField {
 
     /// φ from the project's exact EDT (`image::distance::signed_solid_distance`), in m. A
     /// region with no solid at all (infinite distance) is capped at the box's size.
-    fn build(mask: &PoreMask, closed: [bool; 3]) -> WallField {
+    fn build(mask: &PoreMask, closed: [bool; 3]) -> Result<WallField, DemError> {
         let d = mask.dims;
         let faces: [[bool; 2]; 3] = std::array::from_fn(|a| [closed[a]; 2]);
         let h = mask.voxel_size;
         let cap = (d[0] + d[1] + d[2]) as f32;
-        let phi = match signed_solid_distance(mask, Outside::Faces(faces)) {
-            Ok(v) => v
-                .into_iter()
-                .map(|s| (s.clamp(-cap, cap) as f64 * h) as f32)
-                .collect(),
-            // A mask whose pore vector does not match its dims has no walls to offer.
-            Err(_) => vec![0.0; d[0] * d[1] * d[2]],
-        };
-        WallField {
+        let phi = signed_solid_distance(mask, Outside::Faces(faces))
+            .map_err(|e| DemError::BadMask(e.to_string()))?
+            .into_iter()
+            .map(|s| (s.clamp(-cap, cap) as f64 * h) as f32)
+            .collect();
+        Ok(WallField {
             dims: d,
             voxel_size: h,
             phi,
-        }
+        })
     }
 
     /// Box size, m.

@@ -16,7 +16,7 @@ pub fn constriction(u_in: f64) -> (Constriction, PoreMask, WallField, f64) {
         q: u_in * std::f64::consts::PI * r_in * r_in,
     };
     let mask = c.mask([60, 30, 30], h);
-    let walls = WallField::from_mask_closed(&mask, Axis::X);
+    let walls = WallField::from_mask_closed(&mask, Axis::X).unwrap();
     // percolation diameter: twice the largest clearance on the throat plane
     let mut best = 0.0f64;
     for j in 0..120 {
@@ -142,7 +142,7 @@ fn bridging_at_a_throat_two_diameters_wide() {
 fn mass_balance_exact_every_interval() {
     let h = 2e-6;
     let mask = open_box([50, 12, 12], h);
-    let walls = WallField::from_mask_closed(&mask, Axis::X);
+    let walls = WallField::from_mask_closed(&mask, Axis::X).unwrap();
     let flow = Duct {
         side: 24e-6,
         u_max: 2e-3,
@@ -184,7 +184,7 @@ fn mass_balance_exact_every_interval() {
 #[test]
 fn deposition_then_release_when_flow_changes() {
     let h = 2e-6;
-    let walls = WallField::from_mask(&floor_box([10, 10, 20], h, 4));
+    let walls = WallField::from_mask(&floor_box([10, 10, 20], h, 4)).unwrap();
     let p = DemParams::default();
     let mut set = ParticleSet::new();
     set.push([10e-6, 10e-6, 8e-6 + 10e-6], [0.0; 3], 5e-6);

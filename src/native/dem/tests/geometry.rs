@@ -16,7 +16,7 @@ fn edt_matches_brute_force() {
         pore.push(!(s >> 33).is_multiple_of(5));
     }
     let mask = PoreMask::new(dims, h, pore.clone());
-    let w = WallField::from_mask(&mask);
+    let w = WallField::from_mask(&mask).unwrap();
     for k in 0..dims[2] {
         for j in 0..dims[1] {
             for i in 0..dims[0] {
@@ -45,14 +45,14 @@ fn edt_matches_brute_force() {
 #[test]
 fn flat_wall_at_voxel_face_with_normal() {
     let h = 2e-6;
-    let w = WallField::from_mask(&floor_box([6, 6, 20], h, 5));
+    let w = WallField::from_mask(&floor_box([6, 6, 20], h, 5)).unwrap();
     // interface at z = 5 h
     for z in [5.0 * h, 6.3 * h, 9.1 * h] {
         let (phi, n) = w.distance_and_normal([5e-6, 7e-6, z]);
         assert!((phi - (z - 5.0 * h)).abs() < 1e-12, "{phi} at {z}");
         assert!((n[2] - 1.0).abs() < 1e-12);
     }
-    let closed = WallField::from_mask_closed(&open_box([10, 6, 6], h), Axis::X);
+    let closed = WallField::from_mask_closed(&open_box([10, 6, 6], h), Axis::X).unwrap();
     let (phi, n) = closed.distance_and_normal([10e-6, 3e-6, 6e-6]);
     assert!(
         (phi - 3e-6).abs() < 1e-12 && (n[1] - 1.0).abs() < 1e-9,
@@ -116,4 +116,15 @@ fn size_distributions() {
         "{mean} vs {}",
         l.mean_volume()
     );
+}
+
+#[test]
+fn an_inconsistent_mask_gives_an_error_not_empty_walls() {
+    let bad = crate::image::voxel::PoreMask {
+        dims: [4, 4, 4],
+        voxel_size: 1e-6,
+        pore: vec![true; 63],
+    };
+    let err = WallField::from_mask(&bad).unwrap_err().to_string();
+    assert!(err.starts_with("pore mask unusable for walls:"), "{err}");
 }

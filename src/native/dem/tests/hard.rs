@@ -115,7 +115,7 @@ impl FluidVelocity for DeadZone {
 #[test]
 fn hard_stagnant_pore() {
     let h = 2e-6;
-    let walls = WallField::from_mask(&floor_box([30, 30, 30], h, 2));
+    let walls = WallField::from_mask(&floor_box([30, 30, 30], h, 2)).unwrap();
     let p = DemParams::default();
     let mut set = ParticleSet::new();
     for z in [10e-6, 21e-6, 32e-6] {
@@ -168,7 +168,7 @@ fn deterministic_for_seed_and_threads() {
 #[test]
 fn fixed_step_reference_agrees_with_adaptive() {
     // same scene, both schemes: a particle landing on the floor, one free above it, one pair
-    let walls = WallField::from_mask(&floor_box([20, 10, 20], 2e-6, 2));
+    let walls = WallField::from_mask(&floor_box([20, 10, 20], 2e-6, 2)).unwrap();
     let mk = |scheme| {
         let p = DemParams {
             scheme,

@@ -16,7 +16,7 @@ fn terminal_settling_matches_stokes() {
         let d = 10e-6;
         let vt = (p.density - p.fluid_density) * 9.81 * d * d / (18.0 * mu);
         let tau = response_time(p.density, d, mu);
-        let walls = WallField::from_mask(&open_box([10, 10, 10], 10e-6));
+        let walls = WallField::from_mask(&open_box([10, 10, 10], 10e-6)).unwrap();
         let mut set = ParticleSet::new();
         one(&mut set, [50e-6; 3], [0.0; 3], 0.5 * d);
         let mut dem = Dem::new(p).unwrap();
@@ -49,7 +49,7 @@ fn follows_straight_streamline_in_channel() {
         gap: 40e-6,
         u_max: 1e-3,
     };
-    let walls = WallField::from_mask(&open_box([100, 10, 20], 2e-6));
+    let walls = WallField::from_mask(&open_box([100, 10, 20], 2e-6)).unwrap();
     let mut set = ParticleSet::new();
     let x0 = [10e-6, 10e-6, 15e-6];
     one(&mut set, x0, [0.0; 3], 2.5e-6);
@@ -84,7 +84,7 @@ fn follows_curved_streamline_through_constriction() {
         r_throat: 12e-6,
         q: 1e-12,
     };
-    let walls = WallField::from_mask(&open_box([100, 40, 40], 2e-6));
+    let walls = WallField::from_mask(&open_box([100, 40, 40], 2e-6)).unwrap();
     let mut set = ParticleSet::new();
     let r0 = 0.5 * c.radius(5e-6).0;
     let x0 = [5e-6, c.centre + r0, c.centre];
@@ -107,7 +107,7 @@ fn follows_curved_streamline_through_constriction() {
 
 fn bounce(p: DemParams, v0: f64) -> f64 {
     let h = 2e-6;
-    let walls = WallField::from_mask(&floor_box([8, 8, 40], h, 4));
+    let walls = WallField::from_mask(&floor_box([8, 8, 40], h, 4)).unwrap();
     let a = 5e-6;
     let mut set = ParticleSet::new();
     one(&mut set, [8e-6, 8e-6, 8e-6 + a + 6e-6], [0.0, 0.0, -v0], a);
@@ -175,7 +175,7 @@ fn head_on_particle_collision_restitution() {
             fluid_viscosity: 1e-11,
             ..ballistic()
         };
-        let walls = WallField::from_mask(&open_box([40, 10, 10], 2e-6));
+        let walls = WallField::from_mask(&open_box([40, 10, 10], 2e-6)).unwrap();
         let mut set = ParticleSet::new();
         let a = 5e-6;
         let v0 = 1e-3;
@@ -206,7 +206,7 @@ fn coulomb_sliding_at_friction_limit() {
         ..Default::default()
     };
     let h = 2e-6;
-    let walls = WallField::from_mask(&floor_box([200, 8, 16], h, 4));
+    let walls = WallField::from_mask(&floor_box([200, 8, 16], h, 4)).unwrap();
     let a = 5e-6;
     let u = 1e-3;
     let mut set = ParticleSet::new();
@@ -249,7 +249,7 @@ fn faxen_slows_settling_parallel_to_a_wall() {
         faxen: true,
         ..Default::default()
     };
-    let walls = WallField::from_mask(&floor_box([200, 8, 16], 2e-6, 4));
+    let walls = WallField::from_mask(&floor_box([200, 8, 16], 2e-6, 4)).unwrap();
     let mut set = ParticleSet::new();
     one(&mut set, [20e-6, 8e-6, 8e-6 + 2.0 * a], [0.0; 3], a);
     let mut dem = Dem::new(p.clone()).unwrap();

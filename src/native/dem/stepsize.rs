@@ -18,30 +18,7 @@ const STEPS_PER_COLLISION: f64 = 50.0;
 /// Hertz time at the normal approach speed v_n bounds a step that an impact may follow. A
 /// particle rolling or resting on a grain (small δ, v_n ≈ 0) takes steps several times δt.
 pub(super) fn wall_contact_step(env: &Env, a: f64, m: f64, overlap: f64, vn: f64) -> f64 {
-    let p = env.p;
-    let (kn, kt, t_imp) = match p.contact {
-        ContactModel::HertzMindlin => {
-            let s = (a * overlap.max(0.0)).sqrt();
-            let e = p.effective_modulus();
-            (
-                2.0 * e * s,
-                8.0 * p.effective_shear_modulus() * s,
-                contact::hertz_time(m, a, e, vn.max(1e-12)),
-            )
-        }
-        ContactModel::Linear { kn, kt_over_kn } => {
-            (kn, kn * kt_over_kn, contact::linear_time(m, kn))
-        }
-    };
-    let omega = (kn.max(3.5 * kt) / m).sqrt();
-    let by_freq = if omega > 0.0 {
-        CONTACT_PHASE_PER_STEP / omega
-    } else {
-        f64::INFINITY
-    };
-    by_freq
-        .min(t_imp / STEPS_PER_COLLISION)
-        .clamp(env.dt, 32.0 * env.dt)
+    step_from_contact(env, a, m, overlap, vn, 1.0)
 }
 
 /// Largest safe lock-step contact step for one lock particle, by the rule of
@@ -72,21 +49,30 @@ pub(super) fn lock_contact_step(env: &Env, b: &Bodies, w: &Work, nbrs: &[u32]) -
         vrel = vrel.max(norm([w.v[0] - vj[0], w.v[1] - vj[1], w.v[2] - vj[2]]));
     }
     vrel += 0.1 * norm(w.v);
+    // Pair of equal spheres: R* = a/2, m* = m/2; every current contact stiffens the mode.
+    step_from_contact(env, 0.5 * a, 0.5 * m, dmax, vrel, (ncont + 1) as f64)
+}
+
+/// The shared rule: min(0.2 / ω, t_H(v) / 50) clamped to [δt, 32 δt], for a contact of
+/// effective radius `r` and mass `m` at overlap `overlap` and approach speed `v`, with
+/// ω = √(contacts · max(k_n, 3.5 k_t) / m), k_n = 2E*√(rδ), k_t = 8G*√(rδ) (Hertz–Mindlin).
+fn step_from_contact(env: &Env, r: f64, m: f64, overlap: f64, v: f64, contacts: f64) -> f64 {
+    let p = env.p;
     let (kn, kt, t_imp) = match p.contact {
         ContactModel::HertzMindlin => {
-            let s = (0.5 * a * dmax).sqrt();
+            let s = (r * overlap.max(0.0)).sqrt();
             let e = p.effective_modulus();
             (
                 2.0 * e * s,
                 8.0 * p.effective_shear_modulus() * s,
-                contact::hertz_time(0.5 * m, 0.5 * a, e, vrel.max(1e-12)),
+                contact::hertz_time(m, r, e, v.max(1e-12)),
             )
         }
         ContactModel::Linear { kn, kt_over_kn } => {
-            (kn, kn * kt_over_kn, contact::linear_time(0.5 * m, kn))
+            (kn, kn * kt_over_kn, contact::linear_time(m, kn))
         }
     };
-    let omega = ((ncont + 1) as f64 * kn.max(3.5 * kt) / (0.5 * m)).sqrt();
+    let omega = (contacts * kn.max(3.5 * kt) / m).sqrt();
     let by_freq = if omega > 0.0 {
         CONTACT_PHASE_PER_STEP / omega
     } else {

@@ -24,6 +24,21 @@ pub(super) struct Bodies<'a> {
     pub slow: &'a [bool],
 }
 
+impl<'a> Bodies<'a> {
+    /// A read-only view of `set` with the step's frozen / slow flags.
+    pub fn of(set: &'a super::state::ParticleSet, frozen: &'a [bool], slow: &'a [bool]) -> Self {
+        Bodies {
+            id: &set.id,
+            pos: &set.position,
+            vel: &set.velocity,
+            omega: &set.omega,
+            radius: &set.radius,
+            frozen,
+            slow,
+        }
+    }
+}
+
 /// Everything constant during a macro step.
 pub(super) struct Env<'a> {
     pub p: &'a DemParams,

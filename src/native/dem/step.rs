@@ -421,15 +421,7 @@ impl Dem {
             // One step for the whole lock group: the smallest of the members' safe steps
             // (≥ δt; larger while all their contacts are gentle, see `lock_contact_step`).
             let dt_lock = {
-                let b = Bodies {
-                    id: &set.id,
-                    pos: &set.position,
-                    vel: &set.velocity,
-                    omega: &set.omega,
-                    radius: &set.radius,
-                    frozen: &self.frozen,
-                    slow: &self.slow,
-                };
+                let b = Bodies::of(set, &self.frozen, &self.slow);
                 if p.scheme == Scheme::FixedStep {
                     dt
                 } else {
@@ -453,15 +445,7 @@ impl Dem {
                 let t_local = s as f64 * hs;
                 for phase in 0..2 {
                     {
-                        let b = Bodies {
-                            id: &set.id,
-                            pos: &set.position,
-                            vel: &set.velocity,
-                            omega: &set.omega,
-                            radius: &set.radius,
-                            frozen: &self.frozen,
-                            slow: &self.slow,
-                        };
+                        let b = Bodies::of(set, &self.frozen, &self.slow);
                         let kernel = |w: &mut Work| {
                             if w.retained.is_some() {
                                 return;
@@ -503,15 +487,7 @@ impl Dem {
         }
         // 6. Free and solo particles over h_eff.
         {
-            let b = Bodies {
-                id: &set.id,
-                pos: &set.position,
-                vel: &set.velocity,
-                omega: &set.omega,
-                radius: &set.radius,
-                frozen: &self.frozen,
-                slow: &self.slow,
-            };
+            let b = Bodies::of(set, &self.frozen, &self.slow);
             let nbrs = &self.nbrs;
             let mode = &self.mode;
             other_items.par_iter_mut().with_min_len(8).for_each(|w| {

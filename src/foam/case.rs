@@ -117,6 +117,10 @@ pub enum CaseError {
     Template(#[from] TemplateError),
     #[error("invalid flow case: {0}")]
     Invalid(String),
+    /// OpenFOAM's fileName refuses the folder (blockMesh would fail with
+    /// "fileName::stripInvalid() called for invalid fileName").
+    #[error("OpenFOAM cannot run in {path}: its path contains {chars:?}, which OpenFOAM refuses in file names; choose an --out folder whose path has no spaces or special characters")]
+    UnusablePath { path: String, chars: String },
     #[error("cannot write {path}: {source}")]
     Io {
         path: PathBuf,
@@ -152,6 +156,7 @@ impl FoamCase {
 
 /// Write the case for `mask` into `dir` (created; existing files are overwritten).
 pub fn write_case(dir: &Path, mask: &PoreMask, spec: &CaseSpec) -> Result<FoamCase, CaseError> {
+    check_case_path(dir)?;
     validate(mask, spec)?;
     let keep = voxel_hex::flowing_voxels(mask, spec.axis)?;
     let cells = voxel_hex::cell_order(&keep);
@@ -317,9 +322,44 @@ fn make_executable(path: &Path) -> Result<(), CaseError> {
     })
 }
 
+/// Refuse a case folder whose absolute path holds characters OpenFOAM strips from file names
+/// (spaces, quotes, most punctuation), before anything is written or run.
+fn check_case_path(dir: &Path) -> Result<(), CaseError> {
+    let absolute = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
+    let text = absolute.display().to_string();
+    let mut chars = String::new();
+    for c in text.chars() {
+        let allowed = c.is_ascii_alphanumeric() || "/._-+:,=@%".contains(c);
+        if !allowed && !chars.contains(c) {
+            chars.push(c);
+        }
+    }
+    if chars.is_empty() {
+        Ok(())
+    } else {
+        Err(CaseError::UnusablePath { path: text, chars })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_folder_openfoam_refuses_is_refused_before_anything_is_written() {
+        let mask = PoreMask::new([6, 4, 4], 2e-6, vec![true; 96]);
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("sc c=0.2 40^3");
+        let err = write_case(&dir, &mask, &CaseSpec::default()).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            format!(
+                "OpenFOAM cannot run in {}: its path contains \" ^\", which OpenFOAM refuses in file names; choose an --out folder whose path has no spaces or special characters",
+                dir.display()
+            )
+        );
+        assert!(!dir.exists());
+    }
 
     #[test]
     fn a_case_renders_completely() {

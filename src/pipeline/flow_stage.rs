@@ -184,7 +184,6 @@ fn solve_openfoam(
         ..CaseSpec::default()
     };
     let dir = cases_dir.join(format!("openfoam_{axis}"));
-    check_foam_path(&dir)?;
     let case = write_case(&dir, fluid, &spec)
         .with_context(|| format!("writing the OpenFOAM case {}", dir.display()))?;
     let stage = Stage::start(&format!("OpenFOAM simpleFoam along {axis}"));
@@ -251,22 +250,4 @@ fn solve_openfoam(
         pressure: None,
         residual_history: Vec::new(),
     })
-}
-
-/// OpenFOAM's fileName rejects spaces, quotes and most punctuation (blockMesh then fails with
-/// "fileName::stripInvalid() called for invalid fileName"); say so before running anything.
-fn check_foam_path(dir: &Path) -> Result<()> {
-    let absolute = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
-    let text = absolute.display().to_string();
-    let bad: Vec<char> = text
-        .chars()
-        .filter(|c| !(c.is_ascii_alphanumeric() || "/._-+:,=@%".contains(*c)))
-        .collect();
-    if !bad.is_empty() {
-        bail!(
-            "OpenFOAM cannot run in {text}: its path contains {:?}, which OpenFOAM refuses in file names; choose an --out folder whose path has no spaces or special characters",
-            bad.iter().collect::<String>()
-        );
-    }
-    Ok(())
 }

@@ -1,22 +1,43 @@
 #!/usr/bin/env bash
 # Benchmark: native Stokes solver against OpenFOAM's voxel route (blockMesh + subsetMesh +
 # simpleFoam, SIMPLEC + GAMG, stopped on flow-rate stagnation) on the same voxels, in one run.
-# Prints one table: geometry, fluid cells, native time (median of $RUNS), OpenFOAM time (median
-# of $FOAM_RUNS), ratio, both k and their difference.
-# Usage: scripts/bench-flow.sh [sizes...]   (cells per SC cell; default "40"; 80 takes ~30 min
-# for simpleFoam on this 2-core machine)
+# Prints one table: geometry, fluid cells, whole-run wall time native (median of $RUNS) and
+# OpenFOAM (median of $FOAM_RUNS) and their ratio; then the time each solver needed to get its k
+# within 0.5 % of its own converged value (from tables/flow_convergence_<axis>.csv: the first
+# iteration after which the flow rate stays within 0.5 % of the last one; native counted from the
+# start of its setup, OpenFOAM from the start of blockMesh) and that ratio; both k and their
+# difference.
+# Usage: [SC_FRACTIONS="0.216 0.125"] [BEREA_SIZES="40"] scripts/bench-flow.sh [sizes...]
+#   sizes: voxels per simple-cubic cell side (default 40; one SC c = 0.216 cell at 80 takes ~30 min
+#   of simpleFoam on this 2-core machine); BEREA_SIZES: sides of centred sub-volumes of the
+#   Berea 200³ crop (40 is centred at 80, as in earlier tables).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 sizes=("${@:-40}")
 runs="${RUNS:-3}"
 foam_runs="${FOAM_RUNS:-1}"
 cargo build --release --quiet
-bin="$PWD/target/release/poretrap"
 work=$(mktemp -d /tmp/poretrap-bench-flow.XXXXXX)
+# A private copy, so a rebuild during a long benchmark cannot swap the binary under it.
+cp target/release/poretrap "$work/poretrap"
+bin="$work/poretrap"
 berea="${PORETRAP_SHARED_DATA:-$PWD/../shared/data}/berea/berea_200_crop.raw.gz"
 
 median() { sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
 field() { python3 -c "import json,sys; r=json.load(open(sys.argv[1])); print(eval(sys.argv[2]))" "$@"; }
+# Seconds until the flow rate stays within 0.5 % of its final value, from a convergence table.
+time_to_half_percent() {
+  python3 - "$1" <<'PY'
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+q = [float(r["flow_rate_m3_s"]) for r in rows]
+t = [float(r["elapsed_s"]) for r in rows]
+first = len(q) - 1
+while first > 0 and abs(q[first - 1] / q[-1] - 1) <= 0.005:
+    first -= 1
+print(t[first])
+PY
+}
 
 # scene NAME IMAGE-SECTION SIDES
 run_scene() {
@@ -27,39 +48,46 @@ run_scene() {
     printf 'version: 1\nname: %s\nimage: %s\nflow:\n  solver: %s\n  sides: %s\n' \
       "$name" "$image" "$solver" "$sides" > "$dir/$solver.yaml"
   done
-  local t_native=() t_foam=()
+  local t_native=() t_foam=() h_native=() h_foam=()
   for i in $(seq "$runs"); do
     local s=$(date +%s.%N)
     "$bin" run "$dir/native.yaml" --out "$dir/native-$i" -q > /dev/null
     t_native+=("$(python3 -c "import sys,time; print(time.time() - float(sys.argv[1]))" "$s")")
+    h_native+=("$(time_to_half_percent "$dir/native-$i/tables/flow_convergence_x.csv")")
   done
   for i in $(seq "$foam_runs"); do
     local s=$(date +%s.%N)
     "$bin" run "$dir/openfoam.yaml" --out "$dir/openfoam-$i" -q > /dev/null
     t_foam+=("$(python3 -c "import sys,time; print(time.time() - float(sys.argv[1]))" "$s")")
+    h_foam+=("$(time_to_half_percent "$dir/openfoam-$i/tables/flow_convergence_x.csv")")
   done
-  local tn tf kn kf cells
+  local tn tf hn hf kn kf cells
   tn=$(printf '%s\n' "${t_native[@]}" | median)
   tf=$(printf '%s\n' "${t_foam[@]}" | median)
+  hn=$(printf '%s\n' "${h_native[@]}" | median)
+  hf=$(printf '%s\n' "${h_foam[@]}" | median)
   kn=$(field "$dir/native-1/results.json" "r['permeability']['k_m2']")
   kf=$(field "$dir/openfoam-1/results.json" "r['permeability']['k_m2']")
   cells=$(field "$dir/native-1/results.json" "r['flow'][0]['fluid_voxels']")
-  python3 -c "import sys; n,c,tn,tf,kn,kf=sys.argv[1:]; tn,tf,kn,kf=map(float,(tn,tf,kn,kf)); print(f'{n:<26} {c:>9} {tn:10.3f} {tf:12.2f} {tf/tn:8.1f} {kn:13.6e} {kf:13.6e} {100*(kn/kf-1):+8.3f}%')" \
-    "$name" "$cells" "$tn" "$tf" "$kn" "$kf"
+  python3 -c "import sys; n,c,tn,tf,hn,hf,kn,kf=sys.argv[1:]; tn,tf,hn,hf,kn,kf=map(float,(tn,tf,hn,hf,kn,kf)); print(f'{n:<26} {c:>9} {tn:9.3f} {tf:9.2f} {tf/tn:7.1f} {hn:9.3f} {hf:9.2f} {hf/hn:7.1f} {kn:12.5e} {kf:12.5e} {100*(kn/kf-1):+7.2f}%')" \
+    "$name" "$cells" "$tn" "$tf" "$hn" "$hf" "$kn" "$kf"
 }
 
-printf '%-26s %9s %10s %12s %8s %13s %13s %9s\n' geometry cells native_s openfoam_s ratio \
-  k_native_m2 k_openfoam_m2 diff
+printf '%-26s %9s %9s %9s %7s %9s %9s %7s %12s %12s %8s\n' geometry cells run_nat_s run_of_s \
+  ratio k05_nat_s k05_of_s ratio k_native_m2 k_openfoam_m2 diff
 for n in "${sizes[@]}"; do
-  for c in 0.216 0.125; do
+  for c in ${SC_FRACTIONS-0.216 0.125}; do
     "$bin" generate sc-array --solid-fraction "$c" --cell-voxels "$n" --voxel-size "10 um" \
       --out "$work/sc_${c}_$n.mhd" > /dev/null
     run_scene "sc_c${c}_${n}cube" "{ path: $work/sc_${c}_$n.mhd }" symmetry
   done
 done
 if [ -f "$berea" ]; then
-  run_scene "berea_crop_40cube_at80" \
-    "{ path: $berea, dims: [200, 200, 200], voxel_size: 5.345 um, crop: { origin: [80, 80, 80], size: [40, 40, 40] } }" wall
+  for n in ${BEREA_SIZES-40}; do
+    o=$(( (200 - n) / 2 ))   # centred sub-volume of the 200³ crop
+    run_scene "berea_crop_${n}cube_at$o" \
+      "{ path: $berea, dims: [200, 200, 200], voxel_size: 5.345 um, crop: { origin: [$o, $o, $o], size: [$n, $n, $n] } }" wall
+  done
 else
   echo "skipping Berea: $berea not found"
 fi

@@ -65,6 +65,26 @@ fn sc_cell_through_the_whole_pipeline_matches_zick_and_homsy() {
         "k {k:e} vs Zick & Homsy {k_zh:e}"
     );
     assert_eq!(r["flow"][0]["converged"], true);
+    // The convergence table: one row per iteration, time increasing, and its last flow rate is
+    // the one results.json reports.
+    let table = std::fs::read_to_string(d.join("run/tables/flow_convergence_x.csv")).unwrap();
+    let mut lines = table.lines();
+    assert_eq!(
+        lines.next(),
+        Some("iteration,elapsed_s,flow_rate_m3_s,relative_residual")
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(
+        rows.len() as u64,
+        r["flow"][0]["iterations"].as_u64().unwrap()
+    );
+    assert!(rows
+        .windows(2)
+        .all(|w| w[1][0] == w[0][0] + 1.0 && w[1][1] >= w[0][1]));
+    let q = r["flow"][0]["flow_rate_m3_s"].as_f64().unwrap();
+    assert!((rows.last().unwrap()[2] / q - 1.0).abs() < 1e-9, "{table}");
     // plan.yaml reruns: every default is written out.
     let plan = std::fs::read_to_string(d.join("run/plan.yaml")).unwrap();
     for key in [

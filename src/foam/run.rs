@@ -272,6 +272,9 @@ pub struct FlowResult {
     pub velocity: Vec<Vec3>,
     /// Wall time of each step.
     pub timings: Vec<(String, Duration)>,
+    /// (iteration, wall time since the first meshing step started in s, outlet flow rate in
+    /// m³/s) for every iteration the solver log reported.
+    pub flow_rate_history: Vec<(u64, f64, f64)>,
 }
 
 /// Run every step of `case`. On any failure the case folder is left as it is for inspection.
@@ -282,6 +285,7 @@ pub async fn run_case(
     cancel: &Cancel,
 ) -> Result<FlowResult, FoamError> {
     let dir = case.dir.as_path();
+    let started = std::time::Instant::now();
     let mut timings = Vec::new();
     let step_err = |step: &str, source: ProcessError| FoamError::Step {
         step: step.to_string(),
@@ -368,6 +372,7 @@ pub async fn run_case(
     let mut watch = StagnationWatch::new(case.spec.stagnation);
     let control_dict = dir.join("system").join("controlDict");
     let mut iteration = 0u64;
+    let mut history = Vec::new();
     let mut signalled = false;
     let progress = &mut opts.progress;
     let fin = solver
@@ -375,6 +380,7 @@ pub async fn run_case(
             if let Some(i) = results::iteration_in_log_line(line) {
                 iteration = i;
             } else if let Some(q) = results::flow_rate_in_log_line(line) {
+                history.push((iteration, started.elapsed().as_secs_f64(), q));
                 if let Some(p) = progress.as_mut() {
                     p(&Progress {
                         iteration,
@@ -457,6 +463,7 @@ pub async fn run_case(
         mesh,
         velocity: results::to_voxels(case.dims, &case.cells, &u),
         timings,
+        flow_rate_history: history,
     })
 }
 

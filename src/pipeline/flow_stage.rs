@@ -71,8 +71,21 @@ pub struct FlowOutcome {
     pub cell_velocity: Vec<[f32; 3]>,
     /// Pressure at voxel centres, Pa (native only).
     pub pressure: Option<Vec<f32>>,
-    /// Per-iteration convergence measure (native: relative residual).
-    pub residual_history: Vec<f64>,
+    /// One row per solver iteration: how the flow rate (hence k) approached its final value.
+    pub convergence: Vec<ConvergenceRow>,
+}
+
+/// One iteration of a flow solve, as written to tables/flow_convergence_<axis>.csv.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConvergenceRow {
+    pub iteration: usize,
+    /// Wall time since the flow stage started (native: setup included; OpenFOAM: meshing
+    /// included), s.
+    pub elapsed_s: f64,
+    /// Flow rate through the sample at this iteration, m³/s.
+    pub flow_rate_m3_s: f64,
+    /// Relative preconditioned residual estimate (native only).
+    pub relative_residual: Option<f64>,
 }
 
 /// The native solver's parameters for one axis of a flow plan.
@@ -153,7 +166,19 @@ pub fn outcome_of_native(field: &FluidField) -> FlowOutcome {
         voxel_size: field.voxel_size,
         cell_velocity: field.cell_velocity(),
         pressure: Some(field.pressure_dense()),
-        residual_history: field.residual_history.clone(),
+        convergence: field
+            .residual_history
+            .iter()
+            .zip(&field.flow_rate_history_m3_s)
+            .zip(&field.elapsed_history_s)
+            .enumerate()
+            .map(|(i, ((&r, &q), &t))| ConvergenceRow {
+                iteration: i + 1,
+                elapsed_s: t,
+                flow_rate_m3_s: q,
+                relative_residual: Some(r),
+            })
+            .collect(),
     }
 }
 
@@ -248,6 +273,15 @@ fn solve_openfoam(
             .map(|v| [v[0] as f32, v[1] as f32, v[2] as f32])
             .collect(),
         pressure: None,
-        residual_history: Vec::new(),
+        convergence: result
+            .flow_rate_history
+            .iter()
+            .map(|&(iteration, elapsed_s, q)| ConvergenceRow {
+                iteration: iteration as usize,
+                elapsed_s,
+                flow_rate_m3_s: q,
+                relative_residual: None,
+            })
+            .collect(),
     })
 }

@@ -178,10 +178,17 @@ fn write_flow_outputs(out: &Path, field: &FlowOutcome, fluid: &PoreMask) -> Resu
     let vtk = voxel_field(field.dims, field.voxel_size, &title, arrays);
     let bytes = to_vti_bytes(vtk).context("encoding the flow field as .vti")?;
     write_atomic(&out.join("vtk").join(format!("flow_{axis}.vti")), &bytes)?;
-    if !field.residual_history.is_empty() {
-        let mut csv = String::from("iteration,relative_residual\n");
-        for (i, r) in field.residual_history.iter().enumerate() {
-            csv.push_str(&format!("{},{r:e}\n", i + 1));
+    if !field.convergence.is_empty() {
+        let mut csv = String::from("iteration,elapsed_s,flow_rate_m3_s,relative_residual\n");
+        for row in &field.convergence {
+            let residual = row.relative_residual.map(|r| format!("{r:e}"));
+            csv.push_str(&format!(
+                "{},{:.6},{:e},{}\n",
+                row.iteration,
+                row.elapsed_s,
+                row.flow_rate_m3_s,
+                residual.unwrap_or_default()
+            ));
         }
         write_atomic(
             &out.join("tables")

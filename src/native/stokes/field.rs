@@ -45,6 +45,10 @@ pub struct FluidField {
     pub iterations: usize,
     /// Relative (preconditioned) residual estimate per iteration.
     pub residual_history: Vec<f64>,
+    /// Flow rate per iteration, m³/s (the quantity the stop rule watches).
+    pub flow_rate_history_m3_s: Vec<f64>,
+    /// Wall time since the solve started at each iteration, s.
+    pub elapsed_history_s: Vec<f64>,
     /// True relative residual ‖b − Kx‖/‖b‖ of the returned field.
     pub final_residual: f64,
     pub converged: bool,

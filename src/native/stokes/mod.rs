@@ -144,6 +144,8 @@ pub struct Progress {
     pub relative_change: f64,
     /// Relative preconditioned residual estimate.
     pub residual: f64,
+    /// Wall time since the solve started (setup included), s.
+    pub elapsed_s: f64,
 }
 
 /// Solves for the flow in the pore voxels of `mask` (pore = fluid). Pore voxels off every
@@ -219,12 +221,16 @@ pub fn solve(
         max_iter: params.max_iterations,
     };
     let q_scale = vel * h * h;
+    let mut elapsed_history = Vec::new();
     let mut report = |it: usize, q: f64, change: f64, res: f64| {
+        let elapsed_s = t0.elapsed().as_secs_f64();
+        elapsed_history.push(elapsed_s);
         progress(&Progress {
             iteration: it,
             flow_rate_m3_s: q * q_scale,
             relative_change: change,
             residual: res,
+            elapsed_s,
         })
     };
     let outcome = krylov::minres(&g, &rhs, &mut mg, &mut schur, &mut x, &cfg, &mut report)?;
@@ -327,6 +333,8 @@ pub fn solve(
         fluid_voxels: nf,
         iterations: outcome.iterations,
         residual_history: outcome.history,
+        flow_rate_history_m3_s: outcome.q_history.iter().map(|q| q * q_scale).collect(),
+        elapsed_history_s: elapsed_history,
         final_residual: outcome.final_residual,
         converged: outcome.converged,
         restarts: outcome.restarts,

@@ -20,10 +20,19 @@
 //!   smaller than the throat (else the wall pair alone would have classified it as straining);
 //! - **Deposition**: anything else — resting on one grain surface (or on deposits) without being
 //!   wedged.
+//!
+//! Release (`Dem::release_check`, after a flow re-solve): the drag on a retained particle scales
+//! with its approach flow, the mean fluid velocity over a shell of radius 2a around its centre
+//! (48 probe points; solid points count as zero). The velocity at the centre cannot be used: once
+//! the particle is painted into the pore space as solid its own voxels carry no flow. A particle
+//! is released when its approach flow reverses (ū·ū_capture < 0), or, unless it is strained (held
+//! by the geometry, which more drag only presses harder into the throat), when |ū| exceeds
+//! (1 + `release_fraction`)·|ū_capture| + `speed_floor`.
 
 use super::params::CaptureParams;
 use super::state::Mechanism;
 use super::walls::WallField;
+use super::FluidVelocity;
 use std::sync::OnceLock;
 
 /// 48 near-uniform unit directions (Fibonacci sphere).
@@ -150,4 +159,39 @@ pub fn update_slow_timer(
     }
     *slow_time += h;
     *slow_time >= cap.hold_diameters * diameter / u_scale
+}
+
+/// Approach flow of a sphere (centre `x`, radius `a`, m): the mean fluid velocity over the 48
+/// probe points at distance 2a from the centre, m/s (see module doc).
+pub fn approach_flow(fluid: &dyn FluidVelocity, x: [f64; 3], a: f64) -> [f64; 3] {
+    let dirs = probe_directions();
+    let mut sum = [0.0; 3];
+    for d in dirs {
+        let u = fluid.velocity([
+            x[0] + 2.0 * a * d[0],
+            x[1] + 2.0 * a * d[1],
+            x[2] + 2.0 * a * d[2],
+        ]);
+        for c in 0..3 {
+            sum[c] += u[c];
+        }
+    }
+    sum.map(|v| v / dirs.len() as f64)
+}
+
+/// Whether a retained particle goes free when its approach flow changed from `at_capture` to
+/// `now` (m/s; see module doc).
+pub fn released(
+    at_capture: [f64; 3],
+    now: [f64; 3],
+    mechanism: Mechanism,
+    cap: &CaptureParams,
+) -> bool {
+    let dot: f64 = (0..3).map(|c| at_capture[c] * now[c]).sum();
+    let speed = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let (s0, s1) = (speed(at_capture), speed(now));
+    if dot < 0.0 && s1 > cap.speed_floor {
+        return true;
+    }
+    mechanism != Mechanism::Straining && s1 > (1.0 + cap.release_fraction) * s0 + cap.speed_floor
 }

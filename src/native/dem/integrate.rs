@@ -64,7 +64,6 @@ pub(super) struct Work {
     pub slow_time: f64,
     /// Set when retained during this macro step: mechanism and time offset in the step (s).
     pub retained: Option<(Mechanism, f64)>,
-    pub capture_u: [f64; 3],
     pub steps: u64,
     pub contact_steps: u64,
     /// Contact steps in which the particle actually touched something.
@@ -379,7 +378,6 @@ fn capture_check(
     let narrow = capture::downstream_clearance(env.walls, w.x, a, w.u) < a;
     let mech = capture::classify(&walls, &parts, narrow, p.capture.opposed_cos);
     w.retained = Some((mech, t_local));
-    w.capture_u = w.u;
     w.v = [0.0; 3];
     w.om = [0.0; 3];
     true

@@ -34,7 +34,9 @@ mod stepsize;
 mod tests;
 mod walls;
 
-pub use capture::{classify, downstream_clearance, probe_directions, wall_contact_normals};
+pub use capture::{
+    approach_flow, classify, downstream_clearance, probe_directions, released, wall_contact_normals,
+};
 pub use contact::{
     calibrate_gamma, contact_step, hertz_time, rayleigh_time, restitution_of, ContactLaw,
 };

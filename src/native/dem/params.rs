@@ -137,8 +137,10 @@ pub struct CaptureParams {
     /// A probe point x + a·d̂ on the sphere surface touches the wall when φ < `probe_tol` · a.
     /// Dimensionless, default 0.1.
     pub probe_tol: f64,
-    /// A retained particle is released by `Dem::release_check` when the local fluid velocity
-    /// differs from the one at capture by more than `release_fraction` · |u_capture|. Default 0.5.
+    /// A retained particle that is not strained is released by `Dem::release_check` when its
+    /// approach flow (mean fluid velocity on a shell of radius 2a) grows above
+    /// (1 + `release_fraction`) times the one at capture; any retained particle is released when
+    /// it reverses (capture.rs). Dimensionless, default 0.5.
     pub release_fraction: f64,
 }
 

@@ -77,7 +77,8 @@ pub struct ParticleSet {
     pub injected_at: Vec<f64>,
     /// Time spent slow and in contact so far, s (capture criterion).
     pub slow_time: Vec<f64>,
-    /// Fluid velocity at the centre when retained, m/s (for `release_check`).
+    /// Approach flow when retained (mean fluid velocity on a shell of radius 2a), m/s, for
+    /// `release_check`.
     pub capture_fluid: Vec<[f64; 3]>,
     /// Tangential springs of current contacts.
     pub springs: Vec<Vec<Spring>>,

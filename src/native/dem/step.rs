@@ -20,6 +20,7 @@
 //! - A lock group whose particle outruns its reach cuts H short; the others then take the
 //!   shortened H.
 
+use super::capture;
 use super::cells::CellList;
 use super::contact::{self, ContactLaw};
 use super::error::DemError;
@@ -163,13 +164,11 @@ impl Dem {
         let cap = &self.params.capture;
         let mut n = 0;
         for i in 0..set.len() {
-            if !set.is_retained(i) {
+            let ParticleState::Retained { mechanism, .. } = set.state[i] else {
                 continue;
-            }
-            let u = fluid.velocity(set.position[i]);
-            let c = set.capture_fluid[i];
-            let d = norm([u[0] - c[0], u[1] - c[1], u[2] - c[2]]);
-            if d > cap.release_fraction * norm(c) + cap.speed_floor {
+            };
+            let now = capture::approach_flow(fluid, set.position[i], set.radius[i]);
+            if capture::released(set.capture_fluid[i], now, mechanism, cap) {
                 set.state[i] = ParticleState::Free;
                 set.slow_time[i] = 0.0;
                 n += 1;
@@ -518,7 +517,7 @@ impl Dem {
             if let Some((mechanism, tl)) = w.retained {
                 let time = t0 + tl.min(h_eff);
                 set.state[i] = ParticleState::Retained { mechanism, time };
-                set.capture_fluid[i] = w.capture_u;
+                set.capture_fluid[i] = capture::approach_flow(fluid, w.x, set.radius[i]);
                 set.velocity[i] = [0.0; 3];
                 set.omega[i] = [0.0; 3];
                 events.push(ParticleEvent {

@@ -229,3 +229,66 @@ fn classification_rules() {
     assert_eq!(classify(&[up], &[side], false, -0.5), Mechanism::Deposition);
     assert_eq!(classify(&[up], &[], true, -0.5), Mechanism::Straining);
 }
+
+/// A uniform flow with the ball of radius `r` around `c` made solid (zero velocity), as after a
+/// retained particle is painted into the pore space.
+struct Painted {
+    u: [f64; 3],
+    c: [f64; 3],
+    r: f64,
+}
+
+impl FluidVelocity for Painted {
+    fn velocity(&self, x: [f64; 3]) -> [f64; 3] {
+        let d2: f64 = (0..3).map(|i| (x[i] - self.c[i]).powi(2)).sum();
+        if d2 < self.r * self.r {
+            [0.0; 3]
+        } else {
+            self.u
+        }
+    }
+}
+
+#[test]
+fn painting_a_retained_particle_does_not_release_it() {
+    // Retained in a slow flow; then its own voxels (and a margin) become solid: the flow at its
+    // centre drops to zero, but its approach flow only weakens, so it stays.
+    let h = 2e-6;
+    let walls = WallField::from_mask(&floor_box([10, 10, 20], h, 4)).unwrap();
+    let mut set = ParticleSet::new();
+    set.push([10e-6, 10e-6, 8e-6 + 10e-6], [0.0; 3], 5e-6);
+    let mut dem = Dem::new(DemParams::default()).unwrap();
+    let mut ev = Vec::new();
+    dem.advance(&mut set, &Uniform([1e-6, 0.0, 0.0]), &walls, 0.5, &mut ev);
+    assert_eq!(set.retained(), 1, "{ev:?}");
+    let painted = Painted {
+        u: [1e-6, 0.0, 0.0],
+        c: set.position[0],
+        r: 1.3 * set.radius[0],
+    };
+    assert_eq!(dem.release_check(&mut set, &painted, &mut ev), 0);
+    // A reversed flow does release it.
+    let reversed = Painted {
+        u: [-1e-6, 0.0, 0.0],
+        ..painted
+    };
+    assert_eq!(dem.release_check(&mut set, &reversed, &mut ev), 1);
+}
+
+#[test]
+fn release_rules() {
+    let cap = CaptureParams::default();
+    let u = [1e-4, 0.0, 0.0];
+    let weaker = [0.5e-4, 0.0, 0.0];
+    let stronger = [2e-4, 0.0, 0.0];
+    let reversed = [-1e-4, 0.0, 0.0];
+    for m in [Mechanism::Deposition, Mechanism::Bridging] {
+        assert!(!released(u, weaker, m, &cap));
+        assert!(!released(u, [1.4e-4, 0.0, 0.0], m, &cap));
+        assert!(released(u, stronger, m, &cap));
+        assert!(released(u, reversed, m, &cap));
+    }
+    // Strained particles are held by the geometry: more drag presses them into the throat.
+    assert!(!released(u, stronger, Mechanism::Straining, &cap));
+    assert!(released(u, reversed, Mechanism::Straining, &cap));
+}

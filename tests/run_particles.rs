@@ -68,6 +68,22 @@ fn a_small_filtration_run_balances_exactly_and_is_deterministic() {
         .map(|k| m[k].as_u64().unwrap())
         .sum();
     assert_eq!(mech, n("retained"));
+    // The work report: every contact step is a particle step, every touching step a contact one.
+    let w = &f["work"];
+    let steps = |k: &str| w[k].as_u64().unwrap();
+    assert!(
+        steps("particle_steps") >= steps("contact_particle_steps"),
+        "{w}"
+    );
+    assert!(
+        steps("contact_particle_steps") >= steps("touching_particle_steps"),
+        "{w}"
+    );
+    assert!(steps("touching_particle_steps") > 0, "{w}");
+    assert!(
+        w["particle_steps_per_s_per_thread"].as_f64().unwrap() > 0.0,
+        "{w}"
+    );
     // Every interval balances too.
     let table = std::fs::read_to_string(d.join("a/tables/intervals.csv")).unwrap();
     for line in table.lines().skip(1) {

@@ -34,6 +34,28 @@ pub struct Balance {
     pub in_flight: u64,
 }
 
+/// What a particle solver spent, for speed reports (results.json → filtration.work).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct ParticleWork {
+    /// Particle steps of any length (free flight, adaptive, contact).
+    pub particle_steps: u64,
+    /// Of those, steps of the contact size.
+    pub contact_particle_steps: u64,
+    /// Of those, steps in which the particle touched a wall or another particle.
+    pub touching_particle_steps: u64,
+    /// Wall time inside the particle solver, s.
+    pub time_s: f64,
+    /// Threads it ran on.
+    pub threads: usize,
+}
+
+impl ParticleWork {
+    /// Particle steps per second of wall time per thread.
+    pub fn steps_per_s_per_thread(&self) -> f64 {
+        self.particle_steps as f64 / self.time_s.max(1e-300) / self.threads.max(1) as f64
+    }
+}
+
 /// A particle solver the loop advances interval by interval.
 pub trait ParticleSolver {
     /// Advance `duration` s in `flow` bounded by `walls`, injecting at the inlet; fate events
@@ -50,4 +72,8 @@ pub trait ParticleSolver {
     /// Centres (m) and radii (m) of the retained particles.
     fn retained(&self) -> Vec<([f64; 3], f64)>;
     fn balance(&self) -> Balance;
+    /// Work done so far (zeros when the solver does not count it).
+    fn work(&self) -> ParticleWork {
+        ParticleWork::default()
+    }
 }

@@ -1,7 +1,7 @@
 //! The native solvers behind the coupling traits: the voxel Stokes solver (scaled to the
 //! injection's Darcy velocity) and the DEM.
 
-use super::{Balance, FlowSolver, ParticleSolver, SolvedFlow};
+use super::{Balance, FlowSolver, ParticleSolver, ParticleWork, SolvedFlow};
 use crate::image::voxel::PoreMask;
 use crate::native::dem::{
     Dem, DemParams, FluidVelocity, Injector, ParticleEvent, ParticleSet, ParticleState, WallField,
@@ -94,6 +94,7 @@ pub struct NativeParticles {
     dem: Dem,
     set: ParticleSet,
     injector: Injector,
+    work: ParticleWork,
 }
 
 impl NativeParticles {
@@ -111,6 +112,10 @@ impl NativeParticles {
             dem: Dem::new(params).context("particles")?,
             set: ParticleSet::new(),
             injector,
+            work: ParticleWork {
+                threads: rayon::current_num_threads(),
+                ..ParticleWork::default()
+            },
         })
     }
 
@@ -132,6 +137,7 @@ impl ParticleSolver for NativeParticles {
         duration: f64,
         events: &mut Vec<ParticleEvent>,
     ) -> Result<()> {
+        let start = std::time::Instant::now();
         let stats = self.dem.advance_with_injection(
             &mut self.set,
             flow,
@@ -140,6 +146,10 @@ impl ParticleSolver for NativeParticles {
             duration,
             events,
         );
+        self.work.time_s += start.elapsed().as_secs_f64();
+        self.work.particle_steps += stats.particle_steps;
+        self.work.contact_particle_steps += stats.contact_particle_steps;
+        self.work.touching_particle_steps += stats.touching_particle_steps;
         if stats.non_finite {
             bail!(
                 "particles: non-finite particle state at t = {:e} s (time step too long for the contact stiffness?)",
@@ -167,5 +177,9 @@ impl ParticleSolver for NativeParticles {
             retained: self.set.retained(),
             in_flight: self.set.in_flight(),
         }
+    }
+
+    fn work(&self) -> ParticleWork {
+        self.work
     }
 }

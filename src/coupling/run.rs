@@ -2,7 +2,7 @@
 //! injected or the sample clogs.
 
 use super::paint::paint_spheres;
-use super::{Balance, FlowSolver, ParticleSolver, SolvedFlow};
+use super::{Balance, FlowSolver, ParticleSolver, ParticleWork, SolvedFlow};
 use crate::geom::Axis;
 use crate::image::pore_space::{PoreSpace, PoreSpaceError};
 use crate::image::voxel::PoreMask;
@@ -49,6 +49,8 @@ pub struct CoupledRun {
     pub flow_solves: usize,
     /// Set when the sample stopped percolating: the time, s.
     pub clogged_at: Option<f64>,
+    /// What the particle solver spent.
+    pub particle_work: ParticleWork,
 }
 
 /// Run the loop from a solved clean flow.
@@ -129,5 +131,6 @@ pub fn run_loop(
         events,
         flow_solves,
         clogged_at,
+        particle_work: particles.work(),
     })
 }

@@ -5,7 +5,7 @@ use super::flow_stage::{stokes_params, FlowOutcome};
 use super::plan::{FlowPlan, ParticlePlan};
 use crate::coupling::native::{NativeFlow, NativeParticles};
 use crate::coupling::run::{run_loop, CoupledRun, IntervalRecord, Schedule};
-use crate::coupling::{Balance, FlowSolver};
+use crate::coupling::{Balance, FlowSolver, ParticleWork};
 use crate::geom::Axis;
 use crate::image::voxel::PoreMask;
 use crate::native::dem::{EventKind, Mechanism};
@@ -28,6 +28,16 @@ pub struct Filtration {
     pub clogged_at_s: Option<f64>,
     /// Permeability at the end over the clean value.
     pub final_k_over_k0: f64,
+    /// Particle steps and time the particle solver spent.
+    pub work: WorkReport,
+}
+
+/// results.json → filtration.work.
+#[derive(Debug, Serialize)]
+pub struct WorkReport {
+    #[serde(flatten)]
+    pub work: ParticleWork,
+    pub particle_steps_per_s_per_thread: f64,
 }
 
 #[derive(Debug, Default, Serialize)]
@@ -162,6 +172,10 @@ fn summarise(
         flow_solves: run.flow_solves,
         clogged_at_s: run.clogged_at,
         final_k_over_k0: last.map(|r| r.permeability_m2 / k0).unwrap_or(1.0),
+        work: WorkReport {
+            work: run.particle_work,
+            particle_steps_per_s_per_thread: run.particle_work.steps_per_s_per_thread(),
+        },
     }
 }
 

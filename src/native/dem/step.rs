@@ -72,6 +72,11 @@ pub struct StepStats {
 /// moving pair can close its gap within a macro step (the flow changes along their paths).
 const PAIR_FLOW_MARGIN: f64 = 0.1;
 
+/// Lock groups smaller than this are sub-cycled on one thread: a sub-step of one member costs
+/// about a microsecond, less than waking the pool twice per sub-step (measured on the quickstart
+/// scene: with a threshold of 64 a third of the run was spent in futex waits).
+const LOCK_PARALLEL_MIN: usize = 512;
+
 #[inline(always)]
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
@@ -455,7 +460,7 @@ impl Dem {
                                 integrate::lock_force_kick(&env, &b, w, &nbrs[w.i], hs, t_local);
                             }
                         };
-                        if lock_items.len() >= 64 {
+                        if lock_items.len() >= LOCK_PARALLEL_MIN {
                             lock_items.par_iter_mut().with_min_len(16).for_each(kernel);
                         } else {
                             lock_items.iter_mut().for_each(kernel);

@@ -1,36 +1,103 @@
-//! `poretrap run MANIFEST --out DIR`.
+//! `poretrap run MANIFEST --out DIR`, and `poretrap run --resume DIR` after an interruption.
 
+use anyhow::{bail, Context};
+use poretrap::pipeline::checkpoint::{finished_without_checkpoint, request_stop, Interrupted};
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// Exit status of a run stopped by SIGTERM after writing its checkpoint (EX_TEMPFAIL of
+/// sysexits.h: "try again later", i.e. resume).
+pub const EXIT_INTERRUPTED: u8 = 75;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// The manifest (YAML).
-    manifest: PathBuf,
+    #[arg(required_unless_present = "resume", conflicts_with = "resume")]
+    manifest: Option<PathBuf>,
     /// Output folder (created; existing results in it are replaced).
-    #[arg(long)]
-    out: PathBuf,
+    #[arg(long, required_unless_present = "resume", conflicts_with = "resume")]
+    out: Option<PathBuf>,
+    /// Continue the run in this output folder from its last checkpoint (checkpoints/), with
+    /// the plan.yaml stored there; without a checkpoint the run starts from the beginning.
+    #[arg(long, value_name = "DIR")]
+    resume: Option<PathBuf>,
+    /// Wall-clock seconds between checkpoints of a coupled run; 0 writes one after every
+    /// coupling interval. SIGTERM always writes one at the next interval boundary and stops.
+    #[arg(long, value_name = "SECONDS", default_value_t = 300.0)]
+    checkpoint_every: f64,
+}
+
+extern "C" fn on_sigterm(_: libc::c_int) {
+    request_stop();
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let mut loaded = poretrap::manifest::from_path(&args.manifest)?;
-    // plan.yaml must rerun from anywhere: the image path becomes absolute.
-    let image = loaded
-        .plan
-        .image
-        .path
-        .canonicalize()
-        .unwrap_or_else(|_| loaded.plan.image.path.clone());
-    loaded.manifest.image.path = image.display().to_string();
-    let options = poretrap::pipeline::run::RunOptions {
-        out: args.out.clone(),
-        plan_yaml: poretrap::manifest::to_yaml(&loaded.manifest),
-        command: std::env::args().collect(),
+    // SIGTERM (a scheduler's time limit, `scancel`): checkpoint at the next interval, then stop.
+    // SAFETY: the handler does one atomic store, which is async-signal-safe.
+    unsafe {
+        libc::signal(
+            libc::SIGTERM,
+            on_sigterm as extern "C" fn(libc::c_int) as libc::sighandler_t,
+        );
+    }
+    let (loaded, plan_yaml, out) = match &args.resume {
+        Some(dir) => {
+            if finished_without_checkpoint(dir) {
+                bail!(
+                    "{}: nothing to resume: the run finished (results.json is there and no checkpoints/ are left)",
+                    dir.display()
+                );
+            }
+            let plan = dir.join("plan.yaml");
+            let text = std::fs::read_to_string(&plan).with_context(|| {
+                format!(
+                    "{}: cannot resume: no plan.yaml (is this the --out folder of a run?)",
+                    dir.display()
+                )
+            })?;
+            let loaded = poretrap::manifest::from_str(&text, &plan)?;
+            (loaded, text, dir.clone())
+        }
+        None => {
+            let manifest = args.manifest.as_ref().context("a manifest is required")?;
+            let out = args.out.clone().context("--out is required")?;
+            let mut loaded = poretrap::manifest::from_path(manifest)?;
+            // plan.yaml must rerun from anywhere: the image path becomes absolute.
+            let image = loaded
+                .plan
+                .image
+                .path
+                .canonicalize()
+                .unwrap_or_else(|_| loaded.plan.image.path.clone());
+            loaded.manifest.image.path = image.display().to_string();
+            let yaml = poretrap::manifest::to_yaml(&loaded.manifest);
+            (loaded, yaml, out)
+        }
     };
-    let results = poretrap::pipeline::run::run(&loaded.plan, &options)?;
+    if !(args.checkpoint_every >= 0.0) {
+        bail!(
+            "--checkpoint-every: expected seconds ≥ 0, got {}",
+            args.checkpoint_every
+        );
+    }
+    let options = poretrap::pipeline::run::RunOptions {
+        out: out.clone(),
+        plan_yaml,
+        command: std::env::args().collect(),
+        checkpoint_every_s: args.checkpoint_every,
+        resume: args.resume.is_some(),
+    };
+    let results = match poretrap::pipeline::run::run(&loaded.plan, &options) {
+        Ok(r) => r,
+        Err(e) if e.chain().any(|c| c.is::<Interrupted>()) => {
+            eprintln!("{e:#}");
+            return Ok(ExitCode::from(EXIT_INTERRUPTED));
+        }
+        Err(e) => return Err(e),
+    };
     for k in &results.permeability_by_axis {
         println!("k_{} = {:.6e} m2 = {:.2} mD", k.axis, k.k_m2, k.k_md);
     }
-    println!("results in {}", args.out.join("results.json").display());
+    println!("results in {}", out.join("results.json").display());
     Ok(ExitCode::SUCCESS)
 }

@@ -3,7 +3,10 @@
 //! pore space as solid voxels and the flow is re-solved (warm start), which is how caught
 //! particles clog the rock. Written against two traits so that external solvers plug in.
 
+pub mod bytes;
+pub mod checkpoint;
 pub mod native;
+pub mod native_state;
 pub mod paint;
 pub mod run;
 
@@ -23,6 +26,15 @@ pub trait SolvedFlow: FluidVelocity {
 pub trait FlowSolver {
     /// Solve on `fluid` (pore = fluid), starting from the previous solution when there is one.
     fn solve(&mut self, fluid: &PoreMask) -> Result<Box<dyn SolvedFlow>>;
+    /// Checkpoint: append the solver's state (the current flow and its warm start) to `out`.
+    /// Solvers that cannot checkpoint say so.
+    fn save_state(&self, _out: &mut bytes::Enc) -> Result<()> {
+        anyhow::bail!("this flow solver cannot write checkpoints")
+    }
+    /// Restore a state written by `save_state`; returns the current flow.
+    fn restore_state(&mut self, _input: &mut bytes::Dec) -> Result<Box<dyn SolvedFlow>> {
+        anyhow::bail!("this flow solver cannot resume from checkpoints")
+    }
 }
 
 /// Particle counts; injected = exited + retained + in_flight exactly.
@@ -50,4 +62,12 @@ pub trait ParticleSolver {
     /// Centres (m) and radii (m) of the retained particles.
     fn retained(&self) -> Vec<([f64; 3], f64)>;
     fn balance(&self) -> Balance;
+    /// Checkpoint: append the particle state to `out`.
+    fn save_state(&self, _out: &mut bytes::Enc) -> Result<()> {
+        anyhow::bail!("this particle solver cannot write checkpoints")
+    }
+    /// Restore a state written by `save_state`.
+    fn restore_state(&mut self, _input: &mut bytes::Dec) -> Result<()> {
+        anyhow::bail!("this particle solver cannot resume from checkpoints")
+    }
 }

@@ -1,6 +1,11 @@
 //! The native solvers behind the coupling traits: the voxel Stokes solver (scaled to the
 //! injection's Darcy velocity) and the DEM.
 
+use super::bytes::{Dec, Enc};
+use super::native_state::{
+    decode_field, decode_injector, decode_particles, encode_field, encode_injector,
+    encode_particles,
+};
 use super::{Balance, FlowSolver, ParticleSolver, SolvedFlow};
 use crate::image::voxel::PoreMask;
 use crate::native::dem::{
@@ -60,6 +65,26 @@ impl NativeFlow {
     }
 }
 
+impl NativeFlow {
+    /// The field as the particles see it: scaled to the injection's Darcy velocity.
+    fn scaled(&self, field: &FluidField) -> ScaledStokes {
+        let scale = self.darcy_velocity / field.darcy_velocity;
+        let drop = match self.params.drive {
+            stokes::Drive::PressureDrop { pa } => pa * scale,
+            stokes::Drive::BodyForce { pa_per_m } => {
+                // body force: no buffer slices, the solved grid is the image
+                pa_per_m * scale * field.dims[self.params.axis.index()] as f64 * field.voxel_size
+            }
+        };
+        ScaledStokes {
+            sampler: field.sampler(),
+            scale,
+            permeability: field.permeability_m2,
+            pressure_drop: drop,
+        }
+    }
+}
+
 impl FlowSolver for NativeFlow {
     fn solve(&mut self, fluid: &PoreMask) -> Result<Box<dyn SolvedFlow>> {
         let field = stokes::solve(fluid, &self.params, self.last.as_ref(), &mut |_| {})
@@ -71,19 +96,38 @@ impl FlowSolver for NativeFlow {
             );
         }
         self.iterations.push(field.iterations);
-        let scale = self.darcy_velocity / field.darcy_velocity;
-        let drop = match self.params.drive {
-            stokes::Drive::PressureDrop { pa } => pa * scale,
-            stokes::Drive::BodyForce { pa_per_m } => {
-                pa_per_m * scale * fluid.dims[self.params.axis.index()] as f64 * fluid.voxel_size
-            }
-        };
-        let flow = ScaledStokes {
-            sampler: field.sampler(),
-            scale,
-            permeability: field.permeability_m2,
-            pressure_drop: drop,
-        };
+        let flow = self.scaled(&field);
+        self.last = Some(field);
+        Ok(Box::new(flow))
+    }
+
+    fn save_state(&self, out: &mut Enc) -> Result<()> {
+        let field = self
+            .last
+            .as_ref()
+            .context("checkpoint: the flow has not been solved yet")?;
+        out.tag("native-flow");
+        out.usize(self.iterations.len());
+        self.iterations.iter().for_each(|&n| out.usize(n));
+        encode_field(out, field);
+        Ok(())
+    }
+
+    fn restore_state(&mut self, input: &mut Dec) -> Result<Box<dyn SolvedFlow>> {
+        input.tag("native-flow")?;
+        let n = input.usize("flow solve count")?;
+        self.iterations = (0..n)
+            .map(|_| input.usize("solver iterations"))
+            .collect::<Result<_, _>>()?;
+        let field = decode_field(input)?;
+        if field.axis != self.params.axis {
+            bail!(
+                "checkpoint: the saved flow is along {}, this run along {}",
+                field.axis,
+                self.params.axis
+            );
+        }
+        let flow = self.scaled(&field);
         self.last = Some(field);
         Ok(Box::new(flow))
     }
@@ -167,5 +211,21 @@ impl ParticleSolver for NativeParticles {
             retained: self.set.retained(),
             in_flight: self.set.in_flight(),
         }
+    }
+
+    fn save_state(&self, out: &mut Enc) -> Result<()> {
+        out.tag("native-dem");
+        encode_injector(out, &self.injector.progress());
+        encode_particles(out, &self.set);
+        Ok(())
+    }
+
+    fn restore_state(&mut self, input: &mut Dec) -> Result<()> {
+        input.tag("native-dem")?;
+        let progress = decode_injector(input)?;
+        let set = decode_particles(input)?;
+        self.injector.restore_progress(progress);
+        self.set = set;
+        Ok(())
     }
 }

@@ -51,83 +51,149 @@ pub struct CoupledRun {
     pub clogged_at: Option<f64>,
 }
 
+/// The loop's own progress: with the solvers' states (`save_state`), all a resumed run needs.
+#[derive(Clone, Debug)]
+pub struct LoopState {
+    /// Coupling intervals done.
+    pub step: usize,
+    /// Simulated time, s.
+    pub time: f64,
+    /// Retained particle volume when the pore space was last painted, m³.
+    pub painted_volume: f64,
+    pub painted_voxels: usize,
+    /// Spheres (centre m, radius m) painted at the last re-solve; the walls follow from them.
+    pub painted: Vec<([f64; 3], f64)>,
+    pub flow_solves: usize,
+    pub clogged_at: Option<f64>,
+    pub events: Vec<ParticleEvent>,
+    pub intervals: Vec<IntervalRecord>,
+}
+
+impl LoopState {
+    /// Before the first interval (the clean flow is solved: one solve).
+    pub fn start() -> Self {
+        LoopState {
+            step: 0,
+            time: 0.0,
+            painted_volume: 0.0,
+            painted_voxels: 0,
+            painted: Vec::new(),
+            flow_solves: 1,
+            clogged_at: None,
+            events: Vec::new(),
+            intervals: Vec::new(),
+        }
+    }
+}
+
 /// Run the loop from a solved clean flow.
 pub fn run_loop(
     clean: &PoreMask,
     schedule: &Schedule,
     flow_solver: &mut dyn FlowSolver,
+    flow: Box<dyn SolvedFlow>,
+    particles: &mut dyn ParticleSolver,
+    on_interval: impl FnMut(&IntervalRecord),
+) -> Result<CoupledRun> {
+    run_loop_from(
+        clean,
+        schedule,
+        flow_solver,
+        flow,
+        particles,
+        LoopState::start(),
+        on_interval,
+        &mut |_, _, _| Ok(()),
+    )
+}
+
+/// Run (or continue) the loop from `state`, with `flow` the current flow of `flow_solver`.
+/// `at_boundary` sees the state and both solvers after every interval (checkpoints); an error
+/// from it (a stop request) ends the loop with that error.
+#[allow(clippy::too_many_arguments)]
+pub fn run_loop_from(
+    clean: &PoreMask,
+    schedule: &Schedule,
+    flow_solver: &mut dyn FlowSolver,
     mut flow: Box<dyn SolvedFlow>,
     particles: &mut dyn ParticleSolver,
+    mut state: LoopState,
     mut on_interval: impl FnMut(&IntervalRecord),
+    at_boundary: &mut dyn FnMut(&LoopState, &dyn FlowSolver, &dyn ParticleSolver) -> Result<()>,
 ) -> Result<CoupledRun> {
     let pore_volume = clean.pore.iter().filter(|&&p| p).count() as f64 * clean.voxel_size.powi(3);
-    let mut walls =
-        WallField::from_mask_closed(clean, schedule.axis).context("particles: pore walls")?;
-    let mut events = Vec::new();
-    let mut intervals = Vec::new();
-    let mut t = 0.0;
-    let mut painted_volume = 0.0;
-    let mut painted_voxels = 0;
-    let mut flow_solves = 1;
-    let mut clogged_at = None;
+    let mut walls = if state.painted.is_empty() {
+        WallField::from_mask_closed(clean, schedule.axis).context("particles: pore walls")?
+    } else {
+        let (painted, _) = paint_spheres(clean, &state.painted);
+        WallField::from_mask_closed(&painted, schedule.axis)
+            .context("particles: pore walls after painting")?
+    };
     let steps = (schedule.duration / schedule.interval).ceil().max(1.0) as usize;
-    for step in 0..steps {
+    let first = if state.clogged_at.is_some() {
+        steps
+    } else {
+        state.step
+    };
+    for step in first..steps {
+        let t = state.time;
         let dt = (schedule.duration - t).min(schedule.interval);
-        particles.advance(flow.as_ref(), &walls, dt, &mut events)?;
-        t = if step + 1 == steps {
+        particles.advance(flow.as_ref(), &walls, dt, &mut state.events)?;
+        state.time = if step + 1 == steps {
             schedule.duration
         } else {
             t + dt
         };
+        let t = state.time;
         let retained = particles.retained();
         let retained_volume: f64 = retained
             .iter()
             .map(|(_, r)| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
             .sum();
-        if (retained_volume - painted_volume) > schedule.flow_update * pore_volume {
+        if (retained_volume - state.painted_volume) > schedule.flow_update * pore_volume {
             let (painted, n) = paint_spheres(clean, &retained);
             match PoreSpace::analyse(&painted, schedule.axis) {
                 Ok(space) => {
                     flow = flow_solver.solve(&space.fluid)?;
-                    flow_solves += 1;
+                    state.flow_solves += 1;
                     walls = WallField::from_mask_closed(&painted, schedule.axis)
                         .context("particles: pore walls after painting")?;
-                    particles.flow_changed(flow.as_ref(), &mut events);
-                    painted_volume = retained_volume;
-                    painted_voxels = n;
+                    particles.flow_changed(flow.as_ref(), &mut state.events);
+                    state.painted_volume = retained_volume;
+                    state.painted_voxels = n;
+                    state.painted = retained;
                 }
                 Err(PoreSpaceError::NotPercolating { .. }) => {
-                    clogged_at = Some(t);
+                    state.clogged_at = Some(t);
                 }
                 Err(e) => return Err(e.into()),
             }
         }
+        let clogged = state.clogged_at.is_some();
         let record = IntervalRecord {
             time_s: t,
             pore_volumes: t / schedule.pore_volume_time,
             balance: particles.balance(),
-            permeability_m2: if clogged_at.is_some() {
-                0.0
-            } else {
-                flow.permeability()
-            },
-            pressure_drop_pa: if clogged_at.is_some() {
+            permeability_m2: if clogged { 0.0 } else { flow.permeability() },
+            pressure_drop_pa: if clogged {
                 f64::INFINITY
             } else {
                 flow.pressure_drop()
             },
-            painted_voxels,
+            painted_voxels: state.painted_voxels,
         };
         on_interval(&record);
-        intervals.push(record);
-        if clogged_at.is_some() {
+        state.intervals.push(record);
+        state.step = step + 1;
+        at_boundary(&state, &*flow_solver, &*particles)?;
+        if clogged {
             break;
         }
     }
     Ok(CoupledRun {
-        intervals,
-        events,
-        flow_solves,
-        clogged_at,
+        intervals: state.intervals,
+        events: state.events,
+        flow_solves: state.flow_solves,
+        clogged_at: state.clogged_at,
     })
 }

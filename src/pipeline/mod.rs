@@ -1,5 +1,6 @@
 //! The run pipeline: image → pore space → flow → particles → post-processing, driven by a [`Plan`].
 
+pub mod checkpoint;
 pub mod flow_stage;
 pub mod inspect;
 pub mod load;

@@ -1,10 +1,11 @@
 //! Stage 3: particles injected into the flow and coupled to it (native flow + native DEM);
 //! the per-particle record (events.csv), the interval table, and the filtration summary.
 
+use super::checkpoint::CheckpointOptions;
 use super::flow_stage::{stokes_params, FlowOutcome};
 use super::plan::{FlowPlan, ParticlePlan};
 use crate::coupling::native::{NativeFlow, NativeParticles};
-use crate::coupling::run::{run_loop, CoupledRun, IntervalRecord, Schedule};
+use crate::coupling::run::{run_loop_from, CoupledRun, IntervalRecord, LoopState, Schedule};
 use crate::coupling::{Balance, FlowSolver};
 use crate::geom::Axis;
 use crate::image::voxel::PoreMask;
@@ -51,12 +52,15 @@ pub struct ParticleOutcome {
     pub filtration: Filtration,
 }
 
-/// Solve the clean flow, then run the coupling loop.
+/// Solve the clean flow, then run the coupling loop (from its checkpoint when resuming).
+/// The clean flow is always solved afresh (a cold start: the same bits as the first run) since
+/// the injector and the clean-bed outputs derive from it.
 pub fn run_particles(
     fluid: &PoreMask,
     flow_plan: &FlowPlan,
     particles: &ParticlePlan,
     axis: Axis,
+    checkpoints: &CheckpointOptions,
 ) -> Result<ParticleOutcome> {
     if flow_plan.solver != super::plan::FlowSolverKind::Native {
         bail!(
@@ -90,19 +94,27 @@ pub fn run_particles(
         axis,
         particles.concentration,
     )?;
+    let (state, flow) = match checkpoints.restore(axis, &mut flow_solver, &mut solver)? {
+        Some(restored) => restored,
+        None => (LoopState::start(), flow),
+    };
+    let intervals_total = (schedule.duration / schedule.interval).ceil().max(1.0) as usize;
+    let mut at_boundary = checkpoints.at_boundary(axis, intervals_total, pore_volume_time);
     let stage = Stage::start("particles");
-    let run = run_loop(
+    let run = run_loop_from(
         fluid,
         &schedule,
         &mut flow_solver,
         flow,
         &mut solver,
+        state,
         |r: &IntervalRecord| {
             stage.note(&format!(
                 "{:.2} PV, injected {}, exited {}, retained {}",
                 r.pore_volumes, r.balance.injected, r.balance.exited, r.balance.retained
             ));
         },
+        &mut at_boundary,
     )?;
     stage.finish();
     let filtration = summarise(

@@ -21,6 +21,8 @@ pub struct Provenance {
     pub seed: u64,
     pub host: String,
     pub threads: usize,
+    /// Started with `--resume` (continued from checkpoints/ when one was there).
+    pub resumed: bool,
     /// Seconds since the Unix epoch at the start of the run.
     pub started_unix_s: u64,
     pub wall_time_s: f64,

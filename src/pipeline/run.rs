@@ -1,6 +1,7 @@
 //! `poretrap run`: the whole pipeline for a plan, writing plan.yaml, results.json,
 //! provenance.json, tables/ and vtk/ into the output folder.
 
+use super::checkpoint::{sha256_hex, CheckpointOptions};
 use super::flow_stage::{solve_flow, FlowOutcome, FlowSummary, Permeability};
 use super::load::load_pore_mask;
 use super::output::{write_atomic, write_json};
@@ -23,6 +24,10 @@ pub struct RunOptions {
     pub plan_yaml: String,
     /// The command line, for provenance.
     pub command: Vec<String>,
+    /// Wall-clock seconds between checkpoints of a coupled run (0: every coupling interval).
+    pub checkpoint_every_s: f64,
+    /// Continue from `out/checkpoints/` (plan.yaml is then the one already in `out`).
+    pub resume: bool,
 }
 
 /// results.json.
@@ -65,6 +70,12 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("creating the output folder {}", out.display()))?;
     write_atomic(&out.join("plan.yaml"), options.plan_yaml.as_bytes())?;
+    let checkpoints = CheckpointOptions {
+        out: out.clone(),
+        plan_sha256: sha256_hex(options.plan_yaml.as_bytes()),
+        every_s: options.checkpoint_every_s,
+        resume: options.resume,
+    };
     let mut timings = Timings::default();
 
     let stage = Stage::start("reading the image");
@@ -98,7 +109,8 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
                 field
             }
             Some(particles) => {
-                let outcome = run_particles(&space.fluid, &plan.flow, particles, axis)?;
+                let outcome =
+                    run_particles(&space.fluid, &plan.flow, particles, axis, &checkpoints)?;
                 timings.particles += t.elapsed().as_secs_f64();
                 write_atomic(&out.join("events.csv"), events_csv(&outcome.run).as_bytes())?;
                 write_atomic(
@@ -142,10 +154,13 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
         seed: plan.seed,
         host: host_name(),
         threads: rayon::current_num_threads(),
+        resumed: options.resume,
         started_unix_s,
         wall_time_s: start.elapsed().as_secs_f64(),
     };
     write_json(&out.join("provenance.json"), &provenance)?;
+    // Every result is written: a resume now has nothing left to do.
+    checkpoints.remove()?;
     Ok(results)
 }
 

@@ -17,6 +17,18 @@ use rand_chacha::ChaCha8Rng;
 /// Placement attempts per particle before it is deferred to the next call.
 const TRIES: usize = 24;
 
+/// What an injector changes as it injects: enough, with the flow it was built from, to
+/// continue bit-identically after a restart (checkpoints).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InjectorProgress {
+    /// Fractional particle count carried to the next call.
+    pub carry: f64,
+    /// Particles due but not yet placed.
+    pub pending: u64,
+    /// Position of the ChaCha8 stream (32-bit words consumed since seeding with the seed).
+    pub rng_word_pos: u128,
+}
+
 /// Particle source on the inlet face.
 #[derive(Clone, Debug)]
 pub struct Injector {
@@ -113,6 +125,23 @@ impl Injector {
             params: params.clone(),
             rng: ChaCha8Rng::seed_from_u64(params.seed),
         })
+    }
+
+    /// The state that changes while injecting (see [`InjectorProgress`]).
+    pub fn progress(&self) -> InjectorProgress {
+        InjectorProgress {
+            carry: self.carry,
+            pending: self.pending,
+            rng_word_pos: self.rng.get_word_pos(),
+        }
+    }
+
+    /// Continue from `progress` (taken from an injector built the same way).
+    pub fn restore_progress(&mut self, progress: InjectorProgress) {
+        self.carry = progress.carry;
+        self.pending = progress.pending;
+        self.rng = ChaCha8Rng::seed_from_u64(self.params.seed);
+        self.rng.set_word_pos(progress.rng_word_pos);
     }
 
     /// Expected number of particles over a duration, c Q Δt / V̄.

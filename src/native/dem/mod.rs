@@ -40,7 +40,7 @@ pub use contact::{
 };
 pub use drag::{faxen_factor, response_time, rotational_response_time, settling_velocity};
 pub use error::DemError;
-pub use inject::Injector;
+pub use inject::{Injector, InjectorProgress};
 pub use params::{CaptureParams, ContactModel, DemParams, Scheme, SizeDistribution};
 pub use scene::{scene_numbers, Choice, SceneInputs, SceneNumbers};
 pub use state::{EventKind, Mechanism, ParticleEvent, ParticleSet, ParticleState, Spring, WALL};

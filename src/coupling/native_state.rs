@@ -1,0 +1,290 @@
+//! Checkpoint encoding of the native solvers' state: the DEM particle set (every per-particle
+//! array, contact springs, counters), the injector's progress (RNG position, fractional carry,
+//! deferred particles), and the last Stokes field (the warm start and the flow the particles
+//! move in). Bit patterns throughout, so a resumed run continues bit-identically.
+
+use super::bytes::{Dec, DecodeError, Enc};
+use crate::geom::Axis;
+use crate::native::dem::{InjectorProgress, Mechanism, ParticleSet, ParticleState, Spring};
+use crate::native::stokes::{Drive, FluidField, Sides};
+
+pub(crate) fn mechanism_code(m: Mechanism) -> u8 {
+    match m {
+        Mechanism::Straining => 0,
+        Mechanism::Bridging => 1,
+        Mechanism::Deposition => 2,
+    }
+}
+
+pub(crate) fn mechanism_of(code: u8) -> Result<Mechanism, DecodeError> {
+    match code {
+        0 => Ok(Mechanism::Straining),
+        1 => Ok(Mechanism::Bridging),
+        2 => Ok(Mechanism::Deposition),
+        v => Err(DecodeError::BadValue {
+            what: "capture mechanism",
+            value: v as u64,
+        }),
+    }
+}
+
+pub fn encode_particles(e: &mut Enc, set: &ParticleSet) {
+    e.tag("particle-set");
+    e.usize(set.len());
+    for i in 0..set.len() {
+        e.u64(set.id[i]);
+        e.v3(set.position[i]);
+        e.v3(set.velocity[i]);
+        e.v3(set.omega[i]);
+        e.f64(set.radius[i]);
+        match set.state[i] {
+            ParticleState::Free => e.u8(0),
+            ParticleState::Retained { mechanism, time } => {
+                e.u8(1 + mechanism_code(mechanism));
+                e.f64(time);
+            }
+        }
+        e.f64(set.injected_at[i]);
+        e.f64(set.slow_time[i]);
+        e.v3(set.capture_fluid[i]);
+        e.usize(set.springs[i].len());
+        for s in &set.springs[i] {
+            e.u64(s.partner);
+            e.v3(s.xi);
+        }
+    }
+    e.f64(set.time);
+    e.u64(set.next_id);
+    e.u64(set.injected);
+    e.u64(set.exited);
+    e.u64(set.exited_other);
+}
+
+pub fn decode_particles(d: &mut Dec) -> Result<ParticleSet, DecodeError> {
+    d.tag("particle-set")?;
+    let n = d.usize("particle count")?;
+    let mut set = ParticleSet::new();
+    for _ in 0..n {
+        set.id.push(d.u64("particle id")?);
+        set.position.push(d.v3("position")?);
+        set.velocity.push(d.v3("velocity")?);
+        set.omega.push(d.v3("angular velocity")?);
+        set.radius.push(d.f64("radius")?);
+        let state = match d.u8("particle state")? {
+            0 => ParticleState::Free,
+            c => ParticleState::Retained {
+                mechanism: mechanism_of(c - 1)?,
+                time: d.f64("retention time")?,
+            },
+        };
+        set.state.push(state);
+        set.injected_at.push(d.f64("injection time")?);
+        set.slow_time.push(d.f64("slow time")?);
+        set.capture_fluid.push(d.v3("capture fluid velocity")?);
+        let ns = d.usize("spring count")?;
+        let mut springs = Vec::with_capacity(ns.min(64));
+        for _ in 0..ns {
+            springs.push(Spring {
+                partner: d.u64("spring partner")?,
+                xi: d.v3("spring displacement")?,
+            });
+        }
+        set.springs.push(springs);
+    }
+    set.time = d.f64("particle time")?;
+    set.next_id = d.u64("next id")?;
+    set.injected = d.u64("injected count")?;
+    set.exited = d.u64("exited count")?;
+    set.exited_other = d.u64("exited-other count")?;
+    Ok(set)
+}
+
+pub fn encode_injector(e: &mut Enc, p: &InjectorProgress) {
+    e.tag("injector");
+    e.f64(p.carry);
+    e.u64(p.pending);
+    e.u128(p.rng_word_pos);
+}
+
+pub fn decode_injector(d: &mut Dec) -> Result<InjectorProgress, DecodeError> {
+    d.tag("injector")?;
+    Ok(InjectorProgress {
+        carry: d.f64("injector carry")?,
+        pending: d.u64("pending injections")?,
+        rng_word_pos: d.u128("injector RNG position")?,
+    })
+}
+
+pub fn encode_field(e: &mut Enc, f: &FluidField) {
+    e.tag("stokes-field");
+    f.dims.iter().for_each(|&n| e.usize(n));
+    e.f64(f.voxel_size);
+    e.usize(f.axis.index());
+    e.u8(match f.sides {
+        Sides::Wall => 0,
+        Sides::Symmetry => 1,
+        Sides::Periodic => 2,
+    });
+    match f.drive {
+        Drive::PressureDrop { pa } => {
+            e.u8(0);
+            e.f64(pa)
+        }
+        Drive::BodyForce { pa_per_m } => {
+            e.u8(1);
+            e.f64(pa_per_m)
+        }
+    }
+    for v in [
+        f.viscosity,
+        f.permeability_m2,
+        f.permeability_with_buffers_m2,
+        f.flow_rate_m3_s,
+        f.inlet_flow_m3_s,
+        f.outlet_flow_m3_s,
+        f.mean_pore_velocity,
+        f.darcy_velocity,
+        f.porosity_solved,
+        f.final_residual,
+        f.bytes_per_fluid_voxel,
+        f.setup_s,
+        f.solve_s,
+        f.time_s,
+    ] {
+        e.f64(v);
+    }
+    for n in [
+        f.buffer_slices,
+        f.dropped_voxels,
+        f.fluid_voxels,
+        f.iterations,
+        f.restarts,
+        f.multigrid_levels,
+    ] {
+        e.usize(n);
+    }
+    e.bool(f.converged);
+    e.bool(f.warm_started);
+    e.f64s(&f.residual_history);
+    e.u32s(&f.cells);
+    f.face_velocity.iter().for_each(|c| e.f64s(c));
+    e.u32s(&f.outlet_cells);
+    e.f64s(&f.outlet_velocity);
+    e.f64s(&f.pressure);
+}
+
+pub fn decode_field(d: &mut Dec) -> Result<FluidField, DecodeError> {
+    d.tag("stokes-field")?;
+    let dims = [d.usize("dims")?, d.usize("dims")?, d.usize("dims")?];
+    let voxel_size = d.f64("voxel size")?;
+    let axis = match d.usize("flow axis")? {
+        i @ 0..=2 => Axis::from_index(i),
+        v => {
+            return Err(DecodeError::BadValue {
+                what: "flow axis",
+                value: v as u64,
+            })
+        }
+    };
+    let sides = match d.u8("side condition")? {
+        0 => Sides::Wall,
+        1 => Sides::Symmetry,
+        2 => Sides::Periodic,
+        v => {
+            return Err(DecodeError::BadValue {
+                what: "side condition",
+                value: v as u64,
+            })
+        }
+    };
+    let drive = match d.u8("drive")? {
+        0 => Drive::PressureDrop {
+            pa: d.f64("pressure drop")?,
+        },
+        1 => Drive::BodyForce {
+            pa_per_m: d.f64("body force")?,
+        },
+        v => {
+            return Err(DecodeError::BadValue {
+                what: "drive",
+                value: v as u64,
+            })
+        }
+    };
+    let mut s = [0.0; 14];
+    for v in &mut s {
+        *v = d.f64("flow scalar")?;
+    }
+    let mut n = [0usize; 6];
+    for v in &mut n {
+        *v = d.usize("flow count")?;
+    }
+    Ok(FluidField {
+        dims,
+        voxel_size,
+        axis,
+        sides,
+        drive,
+        viscosity: s[0],
+        permeability_m2: s[1],
+        permeability_with_buffers_m2: s[2],
+        flow_rate_m3_s: s[3],
+        inlet_flow_m3_s: s[4],
+        outlet_flow_m3_s: s[5],
+        mean_pore_velocity: s[6],
+        darcy_velocity: s[7],
+        porosity_solved: s[8],
+        final_residual: s[9],
+        bytes_per_fluid_voxel: s[10],
+        setup_s: s[11],
+        solve_s: s[12],
+        time_s: s[13],
+        buffer_slices: n[0],
+        dropped_voxels: n[1],
+        fluid_voxels: n[2],
+        iterations: n[3],
+        restarts: n[4],
+        multigrid_levels: n[5],
+        converged: d.bool("converged")?,
+        warm_started: d.bool("warm started")?,
+        residual_history: d.f64s("residual history")?,
+        cells: d.u32s("fluid cells")?,
+        face_velocity: [
+            d.f64s("face velocity x")?,
+            d.f64s("face velocity y")?,
+            d.f64s("face velocity z")?,
+        ],
+        outlet_cells: d.u32s("outlet cells")?,
+        outlet_velocity: d.f64s("outlet velocity")?,
+        pressure: d.f64s("pressure")?,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn particle_set_round_trips_to_the_same_state_hash() {
+        let mut set = ParticleSet::new();
+        set.time = 1.25e-3;
+        set.push([1e-6, 2e-6, 3e-6], [0.1, -0.2, 0.3], 5e-6);
+        set.push([4e-6, 5e-6, 6e-6], [0.0; 3], 7e-6);
+        set.state[1] = ParticleState::Retained {
+            mechanism: Mechanism::Bridging,
+            time: 1.0e-3,
+        };
+        set.springs[0].push(Spring {
+            partner: 1,
+            xi: [1e-9, -2e-9, 0.0],
+        });
+        set.exited = 3;
+        let mut e = Enc::new();
+        encode_particles(&mut e, &set);
+        let back = decode_particles(&mut Dec::new(&e.bytes)).unwrap();
+        assert_eq!(back.state_hash(), set.state_hash());
+        assert_eq!(back.springs[0], set.springs[0]);
+        assert_eq!(back.state, set.state);
+        assert_eq!((back.next_id, back.injected, back.time), (2, 2, set.time));
+    }
+}

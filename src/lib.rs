@@ -8,6 +8,7 @@ pub mod coupling;
 pub mod doctor;
 pub mod foam;
 pub mod geom;
+pub mod hpc;
 pub mod image;
 pub mod manifest;
 pub mod mesh;

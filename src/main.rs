@@ -20,6 +20,10 @@ struct Cli {
 enum Command {
     /// Run the pipeline of a manifest and write its results into --out.
     Run(cli::run::Args),
+    /// Write self-contained case folders and SLURM jobs (one per variant of a --set sweep).
+    Export(cli::export::Args),
+    /// Gather the results of an exported sweep into one table (CSV + JSON).
+    Collect(cli::collect::Args),
     /// Print the physics a particle scene needs, each choice with the number behind it.
     Plan(cli::plan::Args),
     /// Validate a manifest and the image it names; print the resolved plan's summary.
@@ -40,6 +44,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(a) => cli::run::run(a),
         Command::Check(a) => cli::check::run(a),
+        Command::Export(a) => cli::export::run(a),
+        Command::Collect(a) => cli::collect::run(a),
         Command::Plan(a) => cli::plan::run(a),
         Command::Inspect(a) => cli::inspect::run(a),
         Command::Generate(a) => cli::generate::run(a),

@@ -1,7 +1,9 @@
 //! Subcommands: each file holds its arguments and hands them to the library.
 
 pub mod check;
+pub mod collect;
 pub mod doctor;
+pub mod export;
 pub mod generate;
 pub mod image_args;
 pub mod inspect;

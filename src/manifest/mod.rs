@@ -5,11 +5,14 @@
 //! `plan.yaml`), and [`validate`] turns it into the pipeline's [`Plan`].
 
 pub mod error;
+pub mod overrides;
 pub mod parse;
 pub mod quantity;
 pub mod raw;
+pub mod raw_hpc;
 pub mod raw_particles;
 pub mod validate;
+pub mod validate_hpc;
 pub mod validate_particles;
 
 pub use error::ManifestError;

@@ -31,6 +31,9 @@ pub struct Manifest {
     /// Coupling of particles and flow (used with `particles`).
     #[serde(default)]
     pub coupling: super::raw_particles::CouplingSection,
+    /// Batch-job resources for `poretrap export` (SLURM); absent: one node, flow.processes tasks.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hpc: Option<super::raw_hpc::HpcSection>,
 }
 
 fn default_seed() -> u64 {

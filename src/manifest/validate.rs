@@ -31,7 +31,10 @@ pub fn validate(manifest: &Manifest, file: &Path) -> Result<Plan, ManifestError>
         ),
         None => None,
     };
+    let hpc =
+        super::validate_hpc::validate_hpc(manifest.hpc.as_ref(), flow.processes).map_err(bad)?;
     Ok(Plan {
+        hpc,
         name: manifest.name.clone(),
         seed: manifest.seed,
         source: file.to_path_buf(),

@@ -157,17 +157,14 @@ pub fn outcome_of_native(field: &FluidField) -> FlowOutcome {
     }
 }
 
-fn solve_openfoam(
-    fluid: &PoreMask,
+/// The OpenFOAM case of `flow` along `axis` (also written by `poretrap export`).
+pub fn case_spec(
     flow: &FlowPlan,
     axis: Axis,
-    cases_dir: &Path,
-) -> Result<FlowOutcome> {
-    let FlowDrive::PressureDrop(pressure_drop) = flow.drive else {
-        bail!("flow.body_force: the OpenFOAM route is driven by a pressure drop");
-    };
-    let foam = Openfoam::locate(flow.openfoam_dir.as_deref(), None, flow.processes > 1)?;
-    let spec = CaseSpec {
+    pressure_drop: f64,
+    wm_project_dir: std::path::PathBuf,
+) -> Result<CaseSpec> {
+    Ok(CaseSpec {
         axis,
         pressure_drop,
         viscosity: flow.viscosity,
@@ -180,9 +177,22 @@ fn solve_openfoam(
             }
         },
         processes: flow.processes,
-        wm_project_dir: foam.wm_project_dir.clone(),
+        wm_project_dir,
         ..CaseSpec::default()
+    })
+}
+
+fn solve_openfoam(
+    fluid: &PoreMask,
+    flow: &FlowPlan,
+    axis: Axis,
+    cases_dir: &Path,
+) -> Result<FlowOutcome> {
+    let FlowDrive::PressureDrop(pressure_drop) = flow.drive else {
+        bail!("flow.body_force: the OpenFOAM route is driven by a pressure drop");
     };
+    let foam = Openfoam::locate(flow.openfoam_dir.as_deref(), None, flow.processes > 1)?;
+    let spec = case_spec(flow, axis, pressure_drop, foam.wm_project_dir.clone())?;
     let dir = cases_dir.join(format!("openfoam_{axis}"));
     let case = write_case(&dir, fluid, &spec)
         .with_context(|| format!("writing the OpenFOAM case {}", dir.display()))?;

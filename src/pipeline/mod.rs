@@ -1,6 +1,7 @@
 //! The run pipeline: image → pore space → flow → particles → post-processing, driven by a [`Plan`].
 
 pub mod checkpoint;
+pub mod export;
 pub mod flow_stage;
 pub mod inspect;
 pub mod load;

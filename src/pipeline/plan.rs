@@ -18,6 +18,8 @@ pub struct Plan {
     pub flow: FlowPlan,
     /// Particle injection and coupling; `None` for a flow-only run.
     pub particles: Option<ParticlePlan>,
+    /// Batch-job resources (`poretrap export`).
+    pub hpc: crate::hpc::JobResources,
 }
 
 /// Particles and their coupling to the flow.

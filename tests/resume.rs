@@ -1,0 +1,165 @@
+//! Checkpoints: a coupled native run killed mid-coupling (SIGKILL after a checkpoint with warm
+//! flow re-solves behind it; SIGTERM, which checkpoints and stops cleanly) and resumed with
+//! `poretrap run --resume` ends with the same bytes as an uninterrupted run: events.csv, the
+//! interval table, the flow field and results.json (less timings).
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+mod common;
+use common::poretrap;
+
+/// The quickstart pack cropped to 48³, 14 µm particles at 5 %: ~155 particles over one pore
+/// volume, several re-solves after painting, captures and releases.
+fn manifest() -> String {
+    let pack = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/quickstart/pack.mhd");
+    format!(
+        "version: 1
+name: resume
+seed: 3
+image:
+  path: {}
+  pore_label: 0
+  crop: {{ origin: [0, 0, 0], size: [48, 48, 48] }}
+flow: {{ solver: native, axis: x, pressure_drop: 1 Pa }}
+particles: {{ diameter: 14 um, concentration: 5 % }}
+coupling: {{ darcy_velocity: 1 mm/s, pore_volumes: 1, flow_update: 0.0002 }}
+",
+        pack.display()
+    )
+}
+
+fn spawn(dir: &Path, out: &str) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_poretrap"))
+        .args([
+            "--quiet",
+            "run",
+            "m.yaml",
+            "--out",
+            out,
+            "--checkpoint-every",
+            "0",
+        ])
+        .current_dir(dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start poretrap")
+}
+
+/// Waits until checkpoints/x.json reports at least `solves` flow solves; returns its text.
+fn wait_for_checkpoint(child: &mut Child, out: &Path, solves: usize) -> String {
+    let json = out.join("checkpoints/x.json");
+    let start = Instant::now();
+    loop {
+        if let Ok(text) = std::fs::read_to_string(&json) {
+            let v: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+            if v["flow_solves"].as_u64().unwrap_or(0) >= solves as u64 {
+                return text;
+            }
+        }
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("the run ended ({status}) before a checkpoint with {solves} flow solves");
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "no checkpoint after 120 s"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// results.json without what legitimately differs between runs (wall times).
+fn results_without_timings(out: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(out.join("results.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v.as_object_mut().unwrap().remove("timings_s");
+    for f in v["flow"].as_array_mut().unwrap() {
+        f.as_object_mut().unwrap().remove("time_s");
+    }
+    v
+}
+
+fn assert_same_outputs(reference: &Path, resumed: &Path) {
+    for f in ["events.csv", "tables/intervals.csv", "vtk/flow_x.vti"] {
+        let a = std::fs::read(reference.join(f)).unwrap();
+        let b = std::fs::read(resumed.join(f)).unwrap();
+        assert!(
+            a == b,
+            "{f} differs after resuming ({} vs {} bytes)",
+            a.len(),
+            b.len()
+        );
+    }
+    assert_eq!(
+        results_without_timings(reference),
+        results_without_timings(resumed)
+    );
+    assert!(
+        !resumed.join("checkpoints").exists(),
+        "a finished run leaves no checkpoints"
+    );
+}
+
+fn resume(dir: &Path, out: &PathBuf) -> String {
+    let o = poretrap(dir, &["run", "--resume", out.to_str().unwrap()]);
+    assert!(o.ok(), "resume failed:\n{}", o.log());
+    o.stderr
+}
+
+#[test]
+fn killed_and_terminated_runs_resume_to_bit_identical_results() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    std::fs::write(d.join("m.yaml"), manifest()).unwrap();
+
+    // Uninterrupted reference (default cadence: no checkpoint but the final one).
+    let o = poretrap(d, &["run", "m.yaml", "--out", "ref"]);
+    assert!(o.ok(), "{}", o.log());
+    let reference = d.join("ref");
+    let summary = results_without_timings(&reference);
+    let solves = summary["filtration"]["flow_solves"].as_u64().unwrap();
+    assert!(
+        solves >= 4,
+        "the scene should re-solve the flow, got {solves}"
+    );
+    assert!(!reference.join("checkpoints").exists());
+
+    // SIGKILL after a checkpoint that has two warm re-solves behind it.
+    let killed = d.join("killed");
+    let mut child = spawn(d, "killed");
+    let seen = wait_for_checkpoint(&mut child, &killed, 3);
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(!killed.join("results.json").exists(), "killed too late");
+    let note = resume(d, &killed);
+    assert!(note.contains("resuming from"), "{note}");
+    println!("SIGKILL at {seen}");
+    assert_same_outputs(&reference, &killed);
+
+    // SIGTERM: the run checkpoints at the next interval boundary and exits with status 75.
+    let termed = d.join("termed");
+    let mut child = spawn(d, "termed");
+    wait_for_checkpoint(&mut child, &termed, 1);
+    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(75), "{stderr}");
+    assert!(
+        stderr.contains("stopped on request (SIGTERM) after coupling interval ")
+            && stderr.contains("; continue with `poretrap run --resume termed`"),
+        "{stderr}"
+    );
+    assert!(!termed.join("results.json").exists());
+    resume(d, &termed);
+    assert_same_outputs(&reference, &termed);
+
+    // A finished run has nothing to resume.
+    let o = poretrap(d, &["run", "--resume", "ref"]);
+    assert_eq!(o.status, Some(1));
+    assert_eq!(
+        o.stderr.trim(),
+        "error: ref: nothing to resume: the run finished (results.json is there and no checkpoints/ are left)"
+    );
+}

@@ -15,6 +15,12 @@ want cc gcc
 want_file /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf fonts-dejavu-core   # plot labels
 want simpleFoam openfoam       # external flow path (../shared/SOLVERS.md)
 want mpirun openmpi-bin        # decomposed OpenFOAM runs
+# A real scheduler for tests/slurm.rs (scripts/slurm-local.sh): Debian 12 splits slurm-wlm into
+# these; munge authenticates the daemons.
+want munged munge
+want slurmctld slurmctld
+want slurmd slurmd
+want sbatch slurm-client
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     log "installing: ${need[*]}"

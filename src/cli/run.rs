@@ -74,7 +74,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             (loaded, yaml, out)
         }
     };
-    if !(args.checkpoint_every >= 0.0) {
+    if args.checkpoint_every.is_nan() || args.checkpoint_every < 0.0 {
         bail!(
             "--checkpoint-every: expected seconds ≥ 0, got {}",
             args.checkpoint_every

@@ -215,7 +215,6 @@ mod tests {
 
     #[test]
     fn header_is_checked_and_solvers_without_checkpoints_say_so() {
-        let state = LoopState::start();
         let header = Header {
             plan_sha256: "ab".into(),
             axis: Axis::Y,
@@ -244,7 +243,6 @@ mod tests {
             Nothing.save_state(&mut out).unwrap_err().to_string(),
             "this flow solver cannot write checkpoints"
         );
-        let _ = state;
     }
 
     #[test]

@@ -107,6 +107,11 @@ pub fn run_loop(
     )
 }
 
+/// Called after every interval with the loop state and both solvers (checkpoints); an error
+/// ends the loop.
+pub type AtBoundary<'a> =
+    dyn FnMut(&LoopState, &dyn FlowSolver, &dyn ParticleSolver) -> Result<()> + 'a;
+
 /// Run (or continue) the loop from `state`, with `flow` the current flow of `flow_solver`.
 /// `at_boundary` sees the state and both solvers after every interval (checkpoints); an error
 /// from it (a stop request) ends the loop with that error.
@@ -119,7 +124,7 @@ pub fn run_loop_from(
     particles: &mut dyn ParticleSolver,
     mut state: LoopState,
     mut on_interval: impl FnMut(&IntervalRecord),
-    at_boundary: &mut dyn FnMut(&LoopState, &dyn FlowSolver, &dyn ParticleSolver) -> Result<()>,
+    at_boundary: &mut AtBoundary<'_>,
 ) -> Result<CoupledRun> {
     let pore_volume = clean.pore.iter().filter(|&&p| p).count() as f64 * clean.voxel_size.powi(3);
     let mut walls = if state.painted.is_empty() {

@@ -203,8 +203,8 @@ mod tests {
         let t = table(&rows);
         assert_eq!(
             to_csv(&t),
-            "variant,flow.axis,status,name,permeability.k_m2,permeability.axis\n\
-             v000,x,done,\"a, b\",1.5e-12,x\n\
+            "variant,flow.axis,status,name,permeability.axis,permeability.k_m2\n\
+             v000,x,done,\"a, b\",x,1.5e-12\n\
              v001,y,missing,,,\n"
         );
         let j = to_json(&rows);

@@ -229,3 +229,56 @@ pub fn variants_table(variants: &[JobSpec], sets: &[(String, Vec<String>)]) -> S
     }
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(processes: usize) -> JobSpec {
+        JobSpec {
+            name: "berea crop".into(),
+            variant: None,
+            resources: JobResources {
+                nodes: 1,
+                tasks: processes as u32,
+                cpus_per_task: 2,
+                time: "02:00:00".into(),
+                partition: None,
+                account: Some("geo".into()),
+                modules: vec!["openmpi/4.1".into()],
+                env: vec![],
+            },
+            processes,
+            openfoam_cases: if processes > 1 {
+                vec!["openfoam_x/".into()]
+            } else {
+                vec![]
+            },
+        }
+    }
+
+    #[test]
+    fn a_decomposed_openfoam_job_asks_for_its_ranks_and_says_how_they_run() {
+        let job = job_script(&spec(4));
+        for line in [
+            "#SBATCH --job-name=berea_crop     # the manifest's name",
+            "#SBATCH --ntasks=4                # hpc.tasks (default flow.processes = 4: MPI ranks)",
+            "#SBATCH --cpus-per-task=2         # hpc.cpus_per_task: threads of the native solvers (default 1)",
+            "#SBATCH --account=geo             # hpc.account",
+            "# (no --partition: hpc.partition unset, the cluster's default partition)",
+            "exec bash ./run.sh",
+        ] {
+            assert!(job.lines().any(|l| l == line), "no {line:?} in\n{job}");
+        }
+        let run = run_script(&spec(4));
+        assert!(run.contains("\nmodule load openmpi/4.1\n"), "{run}");
+        assert!(
+            run.contains("# `mpirun -np 4 simpleFoam -parallel` (flow.processes)"),
+            "{run}"
+        );
+        assert!(run.contains("is in openfoam_x/."), "{run}");
+        assert!(run.contains("export RAYON_NUM_THREADS=${RAYON_NUM_THREADS:-2}\n"));
+        let native = run_script(&spec(1));
+        assert!(!native.contains("OpenFOAM"), "{native}");
+    }
+}

@@ -131,7 +131,9 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.starts_with("m.yaml: --set flow.axes=x: flow: unknown field `axes`, expected one of"),
+            e.starts_with(
+                "m.yaml: --set flow.axes=x: flow.axes: unknown field `axes`, expected one of `solver`, `axis`"
+            ),
             "{e}"
         );
         assert_eq!(

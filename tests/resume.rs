@@ -3,7 +3,7 @@
 //! `poretrap run --resume` ends with the same bytes as an uninterrupted run: events.csv, the
 //! interval table, the flow field and results.json (less timings).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -102,7 +102,7 @@ fn assert_same_outputs(reference: &Path, resumed: &Path) {
     );
 }
 
-fn resume(dir: &Path, out: &PathBuf) -> String {
+fn resume(dir: &Path, out: &Path) -> String {
     let o = poretrap(dir, &["run", "--resume", out.to_str().unwrap()]);
     assert!(o.ok(), "resume failed:\n{}", o.log());
     o.stderr

@@ -20,7 +20,7 @@ slurmd_port=${PORETRAP_SLURM_SLURMD_PORT:-16818}
 log() { printf '[slurm-local] %s\n' "$*" >&2; }
 cannot() { log "cannot run a local SLURM here: $*"; exit 2; }
 
-pid_alive() { [ -f "$1" ] && kill -0 "$(cat "$1")" 2>/dev/null; }
+pid_alive() { local pid; pid=$(cat "$1" 2>/dev/null) && kill -0 "$pid" 2>/dev/null; }
 
 write_config() {
   mkdir -p "$dir"/{ctld,slurmd,log}
@@ -116,15 +116,15 @@ start() {
 }
 
 stop_pid() {
-  local file=$1 i
-  if pid_alive "$file"; then
-    kill "$(cat "$file")" 2>/dev/null || true
-    for i in $(seq 1 50); do
-      pid_alive "$file" || break
-      sleep 0.1
-    done
-    if pid_alive "$file"; then kill -9 "$(cat "$file")" 2>/dev/null || true; fi
-  fi
+  local file=$1 pid i
+  # read once: the daemons remove their pid files as they exit
+  pid=$(cat "$file" 2>/dev/null) || return 0
+  kill "$pid" 2>/dev/null || return 0
+  for i in $(seq 1 50); do
+    kill -0 "$pid" 2>/dev/null || return 0
+    sleep 0.1
+  done
+  kill -9 "$pid" 2>/dev/null || true
 }
 
 stop() {

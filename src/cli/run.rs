@@ -32,14 +32,6 @@ extern "C" fn on_sigterm(_: libc::c_int) {
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    // SIGTERM (a scheduler's time limit, `scancel`): checkpoint at the next interval, then stop.
-    // SAFETY: the handler does one atomic store, which is async-signal-safe.
-    unsafe {
-        libc::signal(
-            libc::SIGTERM,
-            on_sigterm as extern "C" fn(libc::c_int) as libc::sighandler_t,
-        );
-    }
     let (loaded, plan_yaml, out) = match &args.resume {
         Some(dir) => {
             if finished_without_checkpoint(dir) {
@@ -79,6 +71,17 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             "--checkpoint-every: expected seconds ≥ 0, got {}",
             args.checkpoint_every
         );
+    }
+    if loaded.plan.particles.is_some() {
+        // SIGTERM (a scheduler's time limit, `scancel`): checkpoint at the next coupling
+        // interval, then stop. Flow-only runs keep the default (SIGTERM ends them at once).
+        // SAFETY: the handler does one atomic store, which is async-signal-safe.
+        unsafe {
+            libc::signal(
+                libc::SIGTERM,
+                on_sigterm as extern "C" fn(libc::c_int) as libc::sighandler_t,
+            );
+        }
     }
     let options = poretrap::pipeline::run::RunOptions {
         out: out.clone(),

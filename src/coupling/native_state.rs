@@ -166,6 +166,8 @@ pub fn encode_field(e: &mut Enc, f: &FluidField) {
     e.bool(f.converged);
     e.bool(f.warm_started);
     e.f64s(&f.residual_history);
+    e.f64s(&f.flow_rate_history_m3_s);
+    e.f64s(&f.elapsed_history_s);
     e.u32s(&f.cells);
     f.face_velocity.iter().for_each(|c| e.f64s(c));
     e.u32s(&f.outlet_cells);
@@ -248,6 +250,8 @@ pub fn decode_field(d: &mut Dec) -> Result<FluidField, DecodeError> {
         converged: d.bool("converged")?,
         warm_started: d.bool("warm started")?,
         residual_history: d.f64s("residual history")?,
+        flow_rate_history_m3_s: d.f64s("flow rate history")?,
+        elapsed_history_s: d.f64s("elapsed time history")?,
         cells: d.u32s("fluid cells")?,
         face_velocity: [
             d.f64s("face velocity x")?,

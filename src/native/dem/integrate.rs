@@ -478,7 +478,9 @@ pub(super) fn solo_steps(env: &Env, b: &Bodies, w: &mut Work, nbrs: &[u32], h_to
                     approach.max(dot(w.v, nw).abs()),
                 ))
             } else {
-                rem.min(dt)
+                // touching a resting particle (and maybe a wall): the pair rule, which is
+                // δt for an impact and several δt for a gentle enduring contact
+                rem.min(super::stepsize::lock_contact_step(env, b, w, nbrs))
             };
             kick_drift(env, b, w, nbrs, a, m, h);
             let touching = force_kick(env, b, w, nbrs, a, m, h);

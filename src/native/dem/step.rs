@@ -419,72 +419,60 @@ impl Dem {
             fluid,
             dt,
         };
-        // 5. Lock groups: contact sub-cycling in lock step; may cut H short.
+        // 5. Lock groups: each connected group of candidates is sub-cycled in lock step with
+        // its own steps; a group may cut H short, and groups that ran further are rerun.
         let mut h_eff = h;
         if !lock_items.is_empty() {
-            // One step for the whole lock group: the smallest of the members' safe steps
-            // (≥ δt; larger while all their contacts are gentle, see `lock_contact_step`).
-            let dt_lock = {
-                let b = Bodies::of(set, &self.frozen, &self.slow);
-                if p.scheme == Scheme::FixedStep {
-                    dt
-                } else {
-                    lock_items
-                        .iter()
-                        .map(|w| stepsize::lock_contact_step(&env, &b, w, &self.nbrs[w.i]))
-                        .fold(f64::INFINITY, f64::min)
+            let comp = lock_components(&lock_items, &self.nbrs, &self.frozen);
+            let mut keyed: Vec<(u32, Work)> = comp.into_iter().zip(lock_items).collect();
+            keyed.sort_by_key(|(c, _)| *c);
+            let mut ranges: Vec<std::ops::Range<usize>> = Vec::new();
+            for (k, (c, _)) in keyed.iter().enumerate() {
+                match ranges.last_mut() {
+                    Some(r) if keyed[r.start].0 == *c => r.end = k + 1,
+                    _ => ranges.push(k..k + 1),
                 }
-            };
-            let nsub = (h / dt_lock).ceil().max(1.0) as usize;
-            let hs = h / nsub as f64;
-            let refresh_every = (nsub / 8).max(1);
-            let nbrs = &self.nbrs;
-            // only particles that some moving particle may touch need sharing every sub-step
-            let shared: Vec<bool> = lock_items
-                .iter()
-                .map(|w| nbrs[w.i].iter().any(|&j| !self.frozen[j as usize]))
-                .collect();
-            for s in 0..nsub {
-                let refresh = s > 0 && s % refresh_every == 0;
-                let t_local = s as f64 * hs;
-                for phase in 0..2 {
-                    {
-                        let b = Bodies::of(set, &self.frozen, &self.slow);
-                        let kernel = |w: &mut Work| {
-                            if w.retained.is_some() {
-                                return;
-                            }
-                            if phase == 0 {
-                                integrate::lock_kick_drift(&env, &b, w, &nbrs[w.i], hs, refresh);
-                            } else {
-                                integrate::lock_force_kick(&env, &b, w, &nbrs[w.i], hs, t_local);
-                            }
-                        };
-                        if lock_items.len() >= LOCK_PARALLEL_MIN {
-                            lock_items.par_iter_mut().with_min_len(16).for_each(kernel);
-                        } else {
-                            lock_items.iter_mut().for_each(kernel);
+            }
+            lock_items = keyed.into_iter().map(|(_, w)| w).collect();
+            let initial = lock_items.clone();
+            let mut ran = vec![f64::INFINITY; ranges.len()];
+            let fixed = p.scheme == Scheme::FixedStep;
+            loop {
+                let mut again = false;
+                for (c, r) in ranges.iter().enumerate() {
+                    if ran[c] <= h_eff * (1.0 + 1e-12) {
+                        continue;
+                    }
+                    if ran[c].is_finite() {
+                        // ran past a cut made by a later group: start it over
+                        for (w, w0) in lock_items[r.clone()].iter_mut().zip(&initial[r.clone()]) {
+                            *w = w0.clone();
+                            set.position[w.i] = w0.x;
+                            set.velocity[w.i] = w0.v;
+                            set.omega[w.i] = w0.om;
+                            self.frozen[w.i] = false;
+                            self.slow[w.i] = w0.slow_time > 0.0;
                         }
                     }
-                    for (w, &sh) in lock_items.iter().zip(&shared) {
-                        if sh {
-                            set.position[w.i] = w.x;
-                            set.velocity[w.i] = w.v;
-                            set.omega[w.i] = w.om;
-                        }
+                    let group = LockGroup {
+                        env: &env,
+                        nbrs: &self.nbrs,
+                        fixed,
+                    };
+                    ran[c] = group.sub_cycle(
+                        set,
+                        &mut self.frozen,
+                        &mut self.slow,
+                        &mut lock_items[r.clone()],
+                        h_eff,
+                        st,
+                    );
+                    if ran[c] < h_eff * (1.0 - 1e-12) {
+                        h_eff = ran[c];
+                        again = true;
                     }
                 }
-                let mut cut = false;
-                for w in &lock_items {
-                    self.slow[w.i] = w.slow_time > 0.0 || w.retained.is_some();
-                    if w.retained.is_some() {
-                        self.frozen[w.i] = true;
-                    }
-                    cut |= w.violated;
-                }
-                st.lock_substeps += 1;
-                if cut && s + 1 < nsub {
-                    h_eff = (s + 1) as f64 * hs;
+                if !again {
                     break;
                 }
             }
@@ -561,5 +549,149 @@ impl Dem {
             }
         }
         (h_eff, dt, moving, solo, lock)
+    }
+}
+
+/// Connected groups of lock particles: two are in one group when either is a candidate of the
+/// other (frozen partners do not join groups). Group ids per item, numbered in order of first
+/// appearance.
+fn lock_components(items: &[Work], nbrs: &[Vec<u32>], frozen: &[bool]) -> Vec<u32> {
+    let mut slot = std::collections::HashMap::with_capacity(items.len());
+    for (k, w) in items.iter().enumerate() {
+        slot.insert(w.i as u32, k);
+    }
+    let mut parent: Vec<usize> = (0..items.len()).collect();
+    fn root(parent: &mut [usize], mut k: usize) -> usize {
+        while parent[k] != k {
+            parent[k] = parent[parent[k]];
+            k = parent[k];
+        }
+        k
+    }
+    for (k, w) in items.iter().enumerate() {
+        for &j in &nbrs[w.i] {
+            if frozen[j as usize] {
+                continue;
+            }
+            if let Some(&l) = slot.get(&j) {
+                let (a, b) = (root(&mut parent, k), root(&mut parent, l));
+                if a != b {
+                    parent[a.max(b)] = a.min(b);
+                }
+            }
+        }
+    }
+    let mut ids = vec![u32::MAX; items.len()];
+    let mut next = 0u32;
+    let mut out = Vec::with_capacity(items.len());
+    for k in 0..items.len() {
+        let r = root(&mut parent, k);
+        if ids[r] == u32::MAX {
+            ids[r] = next;
+            next += 1;
+        }
+        out.push(ids[r]);
+    }
+    out
+}
+
+/// One lock group's sub-cycling: velocity Verlet with drag-exact kicks, every member with the
+/// same step, the smallest of the members' `stepsize::lock_step` (δt for `Scheme::FixedStep`).
+struct LockGroup<'e, 'a> {
+    env: &'e Env<'a>,
+    nbrs: &'e [Vec<u32>],
+    fixed: bool,
+}
+
+impl LockGroup<'_, '_> {
+    /// Advances `items` by `h`; returns the time actually advanced (shorter when a member
+    /// outran its reach: the group stops at the end of that sub-step).
+    fn sub_cycle(
+        &self,
+        set: &mut ParticleSet,
+        frozen: &mut [bool],
+        slow: &mut [bool],
+        items: &mut [Work],
+        h: f64,
+        st: &mut StepStats,
+    ) -> f64 {
+        let env = self.env;
+        let nbrs = self.nbrs;
+        // only particles that some moving particle may touch need sharing every sub-step
+        let shared: Vec<bool> = items
+            .iter()
+            .map(|w| nbrs[w.i].iter().any(|&j| !frozen[j as usize]))
+            .collect();
+        let mut t = 0.0;
+        let mut next_refresh = h / 8.0;
+        let mut first = true;
+        while t < h * (1.0 - 1e-12) {
+            let step = {
+                let b = Bodies::of(set, frozen, slow);
+                if self.fixed {
+                    env.dt
+                } else {
+                    items
+                        .iter()
+                        .filter(|w| w.retained.is_none())
+                        .map(|w| stepsize::lock_step(env, &b, w, &nbrs[w.i]))
+                        .fold(f64::INFINITY, f64::min)
+                }
+            };
+            if !step.is_finite() {
+                break; // every member retained
+            }
+            // the last steps share what is left evenly rather than ending on a sliver
+            let left = h - t;
+            let n_left = (left / step).ceil().max(1.0);
+            let hs = left / n_left;
+            let refresh = !first && t >= next_refresh;
+            if refresh {
+                next_refresh += h / 8.0;
+            }
+            first = false;
+            let t_local = t;
+            for phase in 0..2 {
+                {
+                    let b = Bodies::of(set, frozen, slow);
+                    let kernel = |w: &mut Work| {
+                        if w.retained.is_some() {
+                            return;
+                        }
+                        if phase == 0 {
+                            integrate::lock_kick_drift(env, &b, w, &nbrs[w.i], hs, refresh);
+                        } else {
+                            integrate::lock_force_kick(env, &b, w, &nbrs[w.i], hs, t_local);
+                        }
+                    };
+                    if items.len() >= LOCK_PARALLEL_MIN {
+                        items.par_iter_mut().with_min_len(16).for_each(kernel);
+                    } else {
+                        items.iter_mut().for_each(kernel);
+                    }
+                }
+                for (w, &sh) in items.iter().zip(&shared) {
+                    if sh {
+                        set.position[w.i] = w.x;
+                        set.velocity[w.i] = w.v;
+                        set.omega[w.i] = w.om;
+                    }
+                }
+            }
+            t += hs;
+            st.lock_substeps += 1;
+            let mut cut = false;
+            for w in items.iter() {
+                slow[w.i] = w.slow_time > 0.0 || w.retained.is_some();
+                if w.retained.is_some() {
+                    frozen[w.i] = true;
+                }
+                cut |= w.violated;
+            }
+            if cut && t < h * (1.0 - 1e-12) {
+                return t;
+            }
+        }
+        h
     }
 }

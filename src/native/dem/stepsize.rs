@@ -53,6 +53,35 @@ pub(super) fn lock_contact_step(env: &Env, b: &Bodies, w: &Work, nbrs: &[u32]) -
     step_from_contact(env, 0.5 * a, 0.5 * m, dmax, vrel, (ncont + 1) as f64)
 }
 
+/// Step of a lock particle for its group: [`lock_contact_step`] while it touches something;
+/// while it touches nothing, long enough to close half its smallest gap (to the wall or a
+/// partner) at its closing speed (largest relative speed to a partner, or its approach to the
+/// wall, plus a quarter of its own speed), so two particles drifting side by side take long
+/// drag-exact steps and an approach slows geometrically down to the contact step.
+pub(super) fn lock_step(env: &Env, b: &Bodies, w: &Work, nbrs: &[u32]) -> f64 {
+    let contact = lock_contact_step(env, b, w, nbrs);
+    let a = b.radius[w.i];
+    let (phi, nw) = env.walls.distance_and_normal(w.x);
+    let mut gap = phi - a;
+    let mut closing = (-dot(w.v, nw)).max(0.0);
+    for &j in nbrs {
+        let j = j as usize;
+        let d = [
+            w.x[0] - b.pos[j][0],
+            w.x[1] - b.pos[j][1],
+            w.x[2] - b.pos[j][2],
+        ];
+        gap = gap.min(norm(d) - a - b.radius[j]);
+        let vj = b.vel[j];
+        closing = closing.max(norm([w.v[0] - vj[0], w.v[1] - vj[1], w.v[2] - vj[2]]));
+    }
+    if gap <= 0.0 {
+        return contact;
+    }
+    let s = closing + 0.25 * norm(w.v) + 1e-300;
+    contact.max(0.5 * gap / s)
+}
+
 /// The shared rule: min(0.2 / ω, t_H(v) / 50) clamped to [δt, 32 δt], for a contact of
 /// effective radius `r` and mass `m` at overlap `overlap` and approach speed `v`, with
 /// ω = √(contacts · max(k_n, 3.5 k_t) / m), k_n = 2E*√(rδ), k_t = 8G*√(rδ) (Hertz–Mindlin).

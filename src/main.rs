@@ -20,6 +20,8 @@ struct Cli {
 enum Command {
     /// Run the pipeline of a manifest and write its results into --out.
     Run(cli::run::Args),
+    /// Recompute λ, λ(σ), β, plots, report.md and the core prediction from a run folder's records.
+    Post(cli::post::Args),
     /// Print the physics a particle scene needs, each choice with the number behind it.
     Plan(cli::plan::Args),
     /// Validate a manifest and the image it names; print the resolved plan's summary.
@@ -40,6 +42,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(a) => cli::run::run(a),
         Command::Check(a) => cli::check::run(a),
+        Command::Post(a) => cli::post::run(a),
         Command::Plan(a) => cli::plan::run(a),
         Command::Inspect(a) => cli::inspect::run(a),
         Command::Generate(a) => cli::generate::run(a),

@@ -6,6 +6,7 @@ pub mod generate;
 pub mod image_args;
 pub mod inspect;
 pub mod plan;
+pub mod post;
 pub mod run;
 
 /// Parse "200,200,200" (or "200x200x200") as voxel dims.

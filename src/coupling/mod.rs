@@ -8,7 +8,7 @@ pub mod paint;
 pub mod run;
 
 use crate::image::voxel::PoreMask;
-use crate::native::dem::{FluidVelocity, ParticleEvent, WallField};
+use crate::native::dem::{FluidVelocity, Mechanism, ParticleEvent, WallField};
 use anyhow::Result;
 
 /// A solved flow as the particles see it.
@@ -50,4 +50,23 @@ pub trait ParticleSolver {
     /// Centres (m) and radii (m) of the retained particles.
     fn retained(&self) -> Vec<([f64; 3], f64)>;
     fn balance(&self) -> Balance;
+    /// The particles in the sample now, in flight and retained, for the VTK time series. A
+    /// solver that cannot tell returns none (the default).
+    fn snapshot(&self) -> Vec<ParticleSnapshot> {
+        Vec::new()
+    }
+}
+
+/// One particle at one instant, as the VTK time series shows it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParticleSnapshot {
+    pub id: u64,
+    /// Centre, m.
+    pub position: [f64; 3],
+    /// m/s
+    pub velocity: [f64; 3],
+    /// m
+    pub diameter: f64,
+    /// How it is held; `None` in flight.
+    pub retained: Option<Mechanism>,
 }

@@ -1,7 +1,7 @@
 //! The native solvers behind the coupling traits: the voxel Stokes solver (scaled to the
 //! injection's Darcy velocity) and the DEM.
 
-use super::{Balance, FlowSolver, ParticleSolver, SolvedFlow};
+use super::{Balance, FlowSolver, ParticleSnapshot, ParticleSolver, SolvedFlow};
 use crate::image::voxel::PoreMask;
 use crate::native::dem::{
     Dem, DemParams, FluidVelocity, Injector, ParticleEvent, ParticleSet, ParticleState, WallField,
@@ -157,6 +157,21 @@ impl ParticleSolver for NativeParticles {
         (0..self.set.len())
             .filter(|&i| matches!(self.set.state[i], ParticleState::Retained { .. }))
             .map(|i| (self.set.position[i], self.set.radius[i]))
+            .collect()
+    }
+
+    fn snapshot(&self) -> Vec<ParticleSnapshot> {
+        (0..self.set.len())
+            .map(|i| ParticleSnapshot {
+                id: self.set.id[i],
+                position: self.set.position[i],
+                velocity: self.set.velocity[i],
+                diameter: 2.0 * self.set.radius[i],
+                retained: match self.set.state[i] {
+                    ParticleState::Retained { mechanism, .. } => Some(mechanism),
+                    ParticleState::Free => None,
+                },
+            })
             .collect()
     }
 

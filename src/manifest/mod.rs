@@ -9,8 +9,10 @@ pub mod parse;
 pub mod quantity;
 pub mod raw;
 pub mod raw_particles;
+pub mod raw_post;
 pub mod validate;
 pub mod validate_particles;
+pub mod validate_post;
 
 pub use error::ManifestError;
 pub use raw::Manifest;

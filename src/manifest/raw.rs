@@ -31,6 +31,9 @@ pub struct Manifest {
     /// Coupling of particles and flow (used with `particles`).
     #[serde(default)]
     pub coupling: super::raw_particles::CouplingSection,
+    /// Post-processing of the records and the core of the core-scale prediction.
+    #[serde(default)]
+    pub post: super::raw_post::PostSection,
 }
 
 fn default_seed() -> u64 {

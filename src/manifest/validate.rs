@@ -31,6 +31,7 @@ pub fn validate(manifest: &Manifest, file: &Path) -> Result<Plan, ManifestError>
         ),
         None => None,
     };
+    let post = super::validate_post::validate_post(&manifest.post).map_err(bad)?;
     Ok(Plan {
         name: manifest.name.clone(),
         seed: manifest.seed,
@@ -38,6 +39,7 @@ pub fn validate(manifest: &Manifest, file: &Path) -> Result<Plan, ManifestError>
         image,
         flow,
         particles,
+        post,
     })
 }
 

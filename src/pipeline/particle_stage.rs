@@ -1,62 +1,38 @@
 //! Stage 3: particles injected into the flow and coupled to it (native flow + native DEM);
-//! the per-particle record (events.csv), the interval table, and the filtration summary.
+//! the records post-processing reads: sample.json (before the loop), the per-particle record
+//! (events.csv) and the interval table, plus the particle VTK series while the loop runs.
 
 use super::flow_stage::{stokes_params, FlowOutcome};
 use super::plan::{FlowPlan, ParticlePlan};
 use crate::coupling::native::{NativeFlow, NativeParticles};
 use crate::coupling::run::{run_loop, CoupledRun, IntervalRecord, Schedule};
-use crate::coupling::{Balance, FlowSolver};
+use super::output::write_json;
+use super::particle_frames::FrameWriter;
+use super::post_stage::SAMPLE_FILE;
+use crate::coupling::FlowSolver;
 use crate::geom::Axis;
 use crate::image::voxel::PoreMask;
 use crate::native::dem::{EventKind, Mechanism};
-use crate::post::lambda::{lambda_from_effluent, lambda_from_profile, Estimate};
+use crate::post::sample::SampleInfo;
 use crate::progress::Stage;
 use anyhow::{bail, Result};
-use serde::Serialize;
-
-/// results.json → filtration.
-#[derive(Debug, Serialize)]
-pub struct Filtration {
-    #[serde(flatten)]
-    pub balance: Balance,
-    pub mechanisms: Mechanisms,
-    pub lambda: LambdaEstimates,
-    pub pore_volumes_injected: f64,
-    pub flow_solves: usize,
-    /// Time at which the pore space stopped percolating, s (absent: it did not clog).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub clogged_at_s: Option<f64>,
-    /// Permeability at the end over the clean value.
-    pub final_k_over_k0: f64,
-}
-
-#[derive(Debug, Default, Serialize)]
-pub struct Mechanisms {
-    pub straining: u64,
-    pub bridging: u64,
-    pub deposition: u64,
-}
-
-/// λ (1/m) from the effluent and from the retention profile, 95 % intervals.
-#[derive(Debug, Serialize)]
-pub struct LambdaEstimates {
-    pub effluent_per_m: Option<Estimate>,
-    pub profile_per_m: Option<Estimate>,
-}
+use std::path::Path;
 
 /// Everything the particle stage hands back to the run.
 pub struct ParticleOutcome {
     pub clean_flow: FlowOutcome,
     pub run: CoupledRun,
-    pub filtration: Filtration,
 }
 
-/// Solve the clean flow, then run the coupling loop.
+/// Solve the clean flow, write `out`/sample.json, then run the coupling loop (writing the
+/// particle series into `out`/vtk).
 pub fn run_particles(
     fluid: &PoreMask,
     flow_plan: &FlowPlan,
     particles: &ParticlePlan,
     axis: Axis,
+    name: &str,
+    out: &Path,
 ) -> Result<ParticleOutcome> {
     if flow_plan.solver != super::plan::FlowSolverKind::Native {
         bail!(
@@ -76,6 +52,22 @@ pub fn run_particles(
     let porosity = fluid.porosity();
     let pore_volume_time = porosity * length / particles.darcy_velocity;
     let duration = particles.pore_volumes * pore_volume_time;
+    let cross_section = fluid.dims.iter().product::<usize>() as f64 * fluid.voxel_size.powi(3)
+        / length;
+    let sample = SampleInfo {
+        name: name.to_string(),
+        axis,
+        length_m: length,
+        cross_section_m2: cross_section,
+        voxel_size_m: fluid.voxel_size,
+        porosity,
+        darcy_velocity_m_s: particles.darcy_velocity,
+        concentration: particles.concentration,
+        pore_volume_time_s: pore_volume_time,
+        planned_pore_volumes: particles.pore_volumes,
+        clean_permeability_m2: k0,
+    };
+    write_json(&out.join(SAMPLE_FILE), &sample)?;
     let schedule = Schedule {
         axis,
         interval: particles.interval.unwrap_or(pore_volume_time / 50.0),
@@ -91,12 +83,13 @@ pub fn run_particles(
         particles.concentration,
     )?;
     let stage = Stage::start("particles");
+    let mut frames = FrameWriter::new(&mut solver, out.join("vtk"));
     let run = run_loop(
         fluid,
         &schedule,
         &mut flow_solver,
         flow,
-        &mut solver,
+        &mut frames,
         |r: &IntervalRecord| {
             stage.note(&format!(
                 "{:.2} PV, injected {}, exited {}, retained {}",
@@ -105,64 +98,7 @@ pub fn run_particles(
         },
     )?;
     stage.finish();
-    let filtration = summarise(
-        &run,
-        solver.balance_now(),
-        length,
-        axis,
-        k0,
-        schedule.pore_volume_time,
-    );
-    Ok(ParticleOutcome {
-        clean_flow,
-        run,
-        filtration,
-    })
-}
-
-fn summarise(
-    run: &CoupledRun,
-    balance: Balance,
-    length: f64,
-    axis: Axis,
-    k0: f64,
-    pv_time: f64,
-) -> Filtration {
-    let mut mechanisms = Mechanisms::default();
-    let mut positions = Vec::new();
-    let fates = final_fates(run);
-    for fate in fates.values() {
-        if let Fate::Retained {
-            mechanism,
-            position,
-            ..
-        } = fate
-        {
-            match mechanism {
-                Mechanism::Straining => mechanisms.straining += 1,
-                Mechanism::Bridging => mechanisms.bridging += 1,
-                Mechanism::Deposition => mechanisms.deposition += 1,
-            }
-            positions.push(position[axis.index()].clamp(0.0, length));
-        }
-    }
-    let exited = fates
-        .values()
-        .filter(|f| matches!(f, Fate::Exited { .. }))
-        .count();
-    let last = run.intervals.last();
-    Filtration {
-        balance,
-        mechanisms,
-        lambda: LambdaEstimates {
-            effluent_per_m: lambda_from_effluent(exited, positions.len(), length),
-            profile_per_m: lambda_from_profile(&positions, length),
-        },
-        pore_volumes_injected: last.map(|r| r.time_s / pv_time).unwrap_or(0.0),
-        flow_solves: run.flow_solves,
-        clogged_at_s: run.clogged_at,
-        final_k_over_k0: last.map(|r| r.permeability_m2 / k0).unwrap_or(1.0),
-    }
+    Ok(ParticleOutcome { clean_flow, run })
 }
 
 /// What finally happened to a particle.

@@ -18,6 +18,8 @@ pub struct Plan {
     pub flow: FlowPlan,
     /// Particle injection and coupling; `None` for a flow-only run.
     pub particles: Option<ParticlePlan>,
+    /// Post-processing of the records and the core-scale prediction.
+    pub post: crate::post::analysis::PostSettings,
 }
 
 /// Particles and their coupling to the flow.

@@ -5,11 +5,13 @@ use super::flow_stage::{solve_flow, FlowOutcome, FlowSummary, Permeability};
 use super::load::load_pore_mask;
 use super::output::{write_atomic, write_json};
 use super::particle_stage::{events_csv, intervals_csv, run_particles};
+use super::post_stage::post_outputs;
 use super::plan::Plan;
 use super::provenance::{hash_file, host_name, Provenance};
 use crate::image::pore_space::{PerAxis, PoreSpace};
 use crate::image::voxel::PoreMask;
 use crate::post::vtk_field::{to_vti_bytes, voxel_field, CellArray};
+use crate::post::vtk_polydata::{to_vtp_bytes, voxel_surface, voxel_surface_faces};
 use crate::progress::Stage;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
@@ -38,9 +40,10 @@ pub struct RunResults {
     /// Every solved axis.
     pub permeability_by_axis: Vec<Permeability>,
     pub flow: Vec<FlowSummary>,
-    /// Particle fates, mechanisms and λ (runs with particles).
+    /// Particle fates, mechanisms, λ, λ(σ), β and the core prediction (runs with particles),
+    /// computed from the run's records by the post stage (`poretrap post` recomputes it).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub filtration: Option<super::particle_stage::Filtration>,
+    pub filtration: Option<crate::post::analysis::Filtration>,
     pub timings_s: Timings,
 }
 
@@ -51,6 +54,8 @@ pub struct Timings {
     pub flow: f64,
     pub particles: f64,
     pub output: f64,
+    /// Post-processing from the records (tables, plots, report).
+    pub post: f64,
     pub total: f64,
 }
 
@@ -79,7 +84,7 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
     let mask = loaded.mask;
 
     let mut fields = Vec::new();
-    let mut filtration = None;
+    let mut has_particles = false;
     let mut first_space: Option<(f64, f64, PerAxis<Option<f64>>)> = None;
     for &axis in &plan.flow.axes {
         let stage = Stage::start(&format!("pore space along {axis}"));
@@ -98,14 +103,15 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
                 field
             }
             Some(particles) => {
-                let outcome = run_particles(&space.fluid, &plan.flow, particles, axis)?;
+                let outcome =
+                    run_particles(&space.fluid, &plan.flow, particles, axis, &plan.name, out)?;
                 timings.particles += t.elapsed().as_secs_f64();
                 write_atomic(&out.join("events.csv"), events_csv(&outcome.run).as_bytes())?;
                 write_atomic(
                     &out.join("tables").join("intervals.csv"),
                     intervals_csv(&outcome.run).as_bytes(),
                 )?;
-                filtration = Some(outcome.filtration);
+                has_particles = true;
                 outcome.clean_flow
             }
         };
@@ -119,6 +125,15 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
         write_flow_outputs(out, field, fluid)?;
     }
     let fields: Vec<FlowOutcome> = fields.into_iter().map(|(f, _)| f).collect();
+    timings.output = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    // The same code as `poretrap post`: everything about the particles from the records.
+    let filtration = if has_particles {
+        Some(post_outputs(out, &plan.post).context("post-processing the run's records")?)
+    } else {
+        None
+    };
+    timings.post = t.elapsed().as_secs_f64();
     let results = RunResults {
         name: plan.name.clone(),
         porosity,
@@ -129,7 +144,6 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
         flow: fields.iter().map(|f| f.summary.clone()).collect(),
         filtration,
         timings_s: Timings {
-            output: t.elapsed().as_secs_f64(),
             total: start.elapsed().as_secs_f64(),
             ..timings
         },
@@ -148,6 +162,9 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
     write_json(&out.join("provenance.json"), &provenance)?;
     Ok(results)
 }
+
+/// Larger voxel-face surfaces are not written (about 100 bytes a face).
+const MAX_SURFACE_FACES: usize = 4_000_000;
 
 /// vtk/flow_<axis>.vti (velocity at voxel centres, pressure, fluid mask) and
 /// tables/flow_convergence_<axis>.csv.
@@ -178,6 +195,18 @@ fn write_flow_outputs(out: &Path, field: &FlowOutcome, fluid: &PoreMask) -> Resu
     let vtk = voxel_field(field.dims, field.voxel_size, &title, arrays);
     let bytes = to_vti_bytes(vtk).context("encoding the flow field as .vti")?;
     write_atomic(&out.join("vtk").join(format!("flow_{axis}.vti")), &bytes)?;
+    // The pore surface as voxel faces (a marching-cubes surface is the mesh module's job).
+    let faces = voxel_surface_faces(fluid.dims, &fluid.pore);
+    if faces <= MAX_SURFACE_FACES {
+        let surface = voxel_surface(
+            &format!("poretrap pore surface along {axis}: voxel faces between the percolating pore space and solid, m"),
+            fluid.dims,
+            fluid.voxel_size,
+            &fluid.pore,
+        );
+        let bytes = to_vtp_bytes(surface).context("encoding the pore surface as .vtp")?;
+        write_atomic(&out.join("vtk").join("pore_surface.vtp"), &bytes)?;
+    }
     if !field.residual_history.is_empty() {
         let mut csv = String::from("iteration,relative_residual\n");
         for (i, r) in field.residual_history.iter().enumerate() {

@@ -21,6 +21,20 @@ pub struct Series {
     pub label: String,
     pub points: Vec<(f64, f64)>,
     pub mark: Mark,
+    /// Vertical error bars (low, high) of the points, one per point; empty for none.
+    pub y_range: Vec<(f64, f64)>,
+}
+
+impl Series {
+    /// A series without error bars.
+    pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>, mark: Mark) -> Self {
+        Series {
+            label: label.into(),
+            points,
+            mark,
+            y_range: Vec::new(),
+        }
+    }
 }
 
 /// A chart: title, axis labels (with units), series; y optionally logarithmic.
@@ -151,7 +165,13 @@ where
     let pts = || chart.series.iter().flat_map(|s| s.points.iter());
     let xr =
         range(pts().map(|p| p.0), false).ok_or_else(|| PlotError::Empty(chart.title.clone()))?;
-    let yr = range(pts().map(|p| p.1), chart.log_y)
+    let bars = || chart.series.iter().flat_map(|s| s.y_range.iter());
+    let yr = range(
+        pts()
+            .map(|p| p.1)
+            .chain(bars().flat_map(|b| [b.0, b.1])),
+        chart.log_y,
+    )
         .ok_or_else(|| PlotError::Empty(chart.title.clone()))?;
     root.fill(&WHITE).map_err(|e| draw_error(chart, e))?;
     let mut builder = ChartBuilder::on(root);
@@ -194,6 +214,22 @@ where
                             .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled()));
                     }
                 }
+                let bars: Vec<(f64, f64, f64, f64)> = s
+                    .points
+                    .iter()
+                    .zip(&s.y_range)
+                    .map(|(p, r)| (p.0, r.0, p.1, r.1))
+                    .filter(|b| {
+                        [b.0, b.1, b.2, b.3].iter().all(|v| v.is_finite())
+                            && (!chart.log_y || b.1 > 0.0)
+                    })
+                    .collect();
+                if !bars.is_empty() {
+                    ctx.draw_series(bars.iter().map(|&(x, lo, y, hi)| {
+                        ErrorBar::new_vertical(x, lo, y, hi, color.stroke_width(1), 8)
+                    }))
+                    .map_err(|e| draw_error(chart, e))?;
+                }
             }
             ctx.configure_series_labels()
                 .background_style(WHITE.mix(0.8))
@@ -225,19 +261,24 @@ mod tests {
             x_label: "pore volumes injected".into(),
             y_label: "c_out / c_in".into(),
             series: vec![
-                Series {
-                    label: "model".into(),
-                    points: (0..50)
+                Series::new(
+                    "model",
+                    (0..50)
                         .map(|i| (i as f64 * 0.1, (-(i as f64) * 0.05).exp()))
                         .collect(),
-                    mark: Mark::Line,
-                },
+                    Mark::Line,
+                ),
                 Series {
-                    label: "simulation".into(),
-                    points: (0..10)
-                        .map(|i| (i as f64 * 0.5, 0.9 - 0.05 * i as f64))
+                    y_range: (0..10)
+                        .map(|i| (0.85 - 0.05 * i as f64, 0.95 - 0.05 * i as f64))
                         .collect(),
-                    mark: Mark::Points,
+                    ..Series::new(
+                        "simulation",
+                        (0..10)
+                            .map(|i| (i as f64 * 0.5, 0.9 - 0.05 * i as f64))
+                            .collect(),
+                        Mark::Points,
+                    )
                 },
             ],
             log_y,

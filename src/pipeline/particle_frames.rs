@@ -1,0 +1,119 @@
+//! The particle time series for ParaView: a [`ParticleSolver`] wrapper that, after each
+//! coupling interval, writes the particles in the sample (in flight and retained) as
+//! vtk/particles/particles_NNNN.vtp and rewrites vtk/particles.pvd, so that an interrupted run
+//! leaves a readable series. The loop itself is unchanged.
+
+use super::output::write_atomic;
+use crate::coupling::{Balance, ParticleSnapshot, ParticleSolver, SolvedFlow};
+use crate::native::dem::{Mechanism, ParticleEvent, WallField};
+use crate::post::vtk_polydata::{points, pvd, to_vtp_bytes, PointArray};
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+
+/// Mechanism as a number for VTK: 1 straining, 2 bridging, 3 deposition (0: in flight).
+pub fn mechanism_code(m: Mechanism) -> f32 {
+    match m {
+        Mechanism::Straining => 1.0,
+        Mechanism::Bridging => 2.0,
+        Mechanism::Deposition => 3.0,
+    }
+}
+
+pub struct FrameWriter<'a> {
+    inner: &'a mut dyn ParticleSolver,
+    /// The run's vtk/ folder.
+    vtk_dir: PathBuf,
+    time: f64,
+    frames: Vec<(f64, String)>,
+}
+
+impl<'a> FrameWriter<'a> {
+    pub fn new(inner: &'a mut dyn ParticleSolver, vtk_dir: PathBuf) -> Self {
+        FrameWriter {
+            inner,
+            vtk_dir,
+            time: 0.0,
+            frames: Vec::new(),
+        }
+    }
+
+    fn write_frame(&mut self, particles: &[ParticleSnapshot]) -> Result<()> {
+        let name = format!("particles/particles_{:04}.vtp", self.frames.len());
+        let pos: Vec<[f64; 3]> = particles.iter().map(|p| p.position).collect();
+        let arrays = vec![
+            PointArray {
+                name: "diameter".into(),
+                components: 1,
+                values: particles.iter().map(|p| p.diameter as f32).collect(),
+            },
+            PointArray {
+                name: "velocity".into(),
+                components: 3,
+                values: particles
+                    .iter()
+                    .flat_map(|p| p.velocity.map(|v| v as f32))
+                    .collect(),
+            },
+            PointArray {
+                name: "state".into(),
+                components: 1,
+                values: particles
+                    .iter()
+                    .map(|p| if p.retained.is_some() { 1.0 } else { 0.0 })
+                    .collect(),
+            },
+            PointArray {
+                name: "mechanism".into(),
+                components: 1,
+                values: particles
+                    .iter()
+                    .map(|p| p.retained.map(mechanism_code).unwrap_or(0.0))
+                    .collect(),
+            },
+            PointArray {
+                name: "id".into(),
+                components: 1,
+                values: particles.iter().map(|p| p.id as f32).collect(),
+            },
+        ];
+        let title = format!(
+            "poretrap particles at t = {:e} s: diameter m, velocity m/s, state 0 in flight 1 retained, mechanism 1 straining 2 bridging 3 deposition",
+            self.time
+        );
+        let bytes = to_vtp_bytes(points(&title, &pos, arrays))
+            .with_context(|| format!("encoding vtk/{name}"))?;
+        write_atomic(&self.vtk_dir.join(&name), &bytes)?;
+        self.frames.push((self.time, name));
+        write_atomic(
+            &self.vtk_dir.join("particles.pvd"),
+            pvd(&self.frames).as_bytes(),
+        )
+    }
+}
+
+impl ParticleSolver for FrameWriter<'_> {
+    fn advance(
+        &mut self,
+        flow: &dyn SolvedFlow,
+        walls: &WallField,
+        duration: f64,
+        events: &mut Vec<ParticleEvent>,
+    ) -> Result<()> {
+        self.inner.advance(flow, walls, duration, events)?;
+        self.time += duration;
+        let particles = self.inner.snapshot();
+        self.write_frame(&particles)
+    }
+    fn flow_changed(&mut self, flow: &dyn SolvedFlow, events: &mut Vec<ParticleEvent>) {
+        self.inner.flow_changed(flow, events)
+    }
+    fn retained(&self) -> Vec<([f64; 3], f64)> {
+        self.inner.retained()
+    }
+    fn balance(&self) -> Balance {
+        self.inner.balance()
+    }
+    fn snapshot(&self) -> Vec<ParticleSnapshot> {
+        self.inner.snapshot()
+    }
+}

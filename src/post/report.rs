@@ -1,0 +1,205 @@
+//! `report.md`: the numbers and plots of a run on one page.
+
+use super::analysis::Analysis;
+use super::found::Found;
+use super::lambda::Estimate;
+use super::sample::SampleInfo;
+use std::fmt::Write;
+
+fn est(e: &Found<Estimate>) -> String {
+    match e {
+        Found::Value(e) => format!(
+            "{:.0} 1/m (95 %: {:.0} – {:.0}; {} particles)",
+            e.value, e.low, e.high, e.count
+        ),
+        Found::Missing { reason, .. } => format!("— ({reason})"),
+    }
+}
+
+fn num(v: &Found<f64>, fmt: impl Fn(f64) -> String) -> String {
+    match v {
+        Found::Value(v) => fmt(*v),
+        Found::Missing { reason, .. } => format!("— ({reason})"),
+    }
+}
+
+/// The report; `plots` are the stems written under plots/ (PNG and SVG), `skipped` the charts
+/// left out with the reason.
+pub fn report_markdown(
+    a: &Analysis,
+    sample: &SampleInfo,
+    plots: &[&str],
+    skipped: &[(&str, String)],
+) -> String {
+    let f = &a.filtration;
+    let l = &f.lambda;
+    let mut s = String::new();
+    let w = &mut s;
+    let _ = writeln!(w, "# {}: filtration report\n", sample.name);
+    let _ = writeln!(
+        w,
+        "Sample {:.3} mm long along {} (cross-section {:.3e} m², voxel {:.3} µm), porosity {:.3}, \
+         clean permeability {:.3e} m² ({:.0} mD). Injection at u = {:.3e} m/s, c0 = {:.3} %, \
+         one pore volume every {:.4} s; {:.2} of {} planned pore volumes recorded.\n",
+        sample.length_m * 1e3,
+        sample.axis,
+        sample.cross_section_m2,
+        sample.voxel_size_m * 1e6,
+        sample.porosity,
+        sample.clean_permeability_m2,
+        sample.clean_permeability_m2 / 9.869233e-16,
+        sample.darcy_velocity_m_s,
+        sample.concentration * 100.0,
+        sample.pore_volume_time_s,
+        f.pore_volumes_injected,
+        sample.planned_pore_volumes
+    );
+    let _ = writeln!(w, "## Particles\n");
+    let _ = writeln!(w, "| injected | exited (outlet) | exited elsewhere | retained | in flight |");
+    let _ = writeln!(w, "|---:|---:|---:|---:|---:|");
+    let _ = writeln!(
+        w,
+        "| {} | {} | {} | {} | {} |\n",
+        f.injected,
+        f.exited as i64 - f.exited_elsewhere as i64,
+        f.exited_elsewhere,
+        f.retained,
+        f.in_flight
+    );
+    let _ = writeln!(w, "| mechanism | retained | share of retained volume |");
+    let _ = writeln!(w, "|---|---:|---:|");
+    for m in &f.retention_by_mechanism {
+        let _ = writeln!(
+            w,
+            "| {} | {} | {:.1} % |",
+            m.mechanism,
+            m.count,
+            100.0 * m.fraction
+        );
+    }
+    let _ = writeln!(w);
+    let _ = writeln!(w, "## Filtration coefficient λ\n");
+    let _ = writeln!(w, "| estimator | λ |");
+    let _ = writeln!(w, "|---|---|");
+    let _ = writeln!(w, "| effluent, −ln(c_out/c_in)/L | {} |", est(&l.effluent_per_m));
+    let _ = writeln!(w, "| retention profile (likelihood) | {} |", est(&l.profile_per_m));
+    let _ = writeln!(w, "| retention profile (slope of ln σ) | {} |", est(&l.profile_binned_per_m));
+    let _ = writeln!(w, "| rates, dσ/dt = λ u c | {} |\n", est(&l.rate_per_m));
+    let _ = writeln!(w, "### λ(σ) over windows of injected volume\n");
+    let _ = writeln!(w, "| pore volumes | decided | σ | λ, 1/m (95 %) |");
+    let _ = writeln!(w, "|---|---:|---:|---|");
+    for win in &l.lambda_of_sigma.table {
+        let lam = match (win.lambda_per_m, win.low, win.high) {
+            (Some(v), Some(lo), Some(hi)) => format!("{v:.0} ({lo:.0} – {hi:.0})"),
+            _ => format!("— ({})", win.note.as_deref().unwrap_or("not used")),
+        };
+        let _ = writeln!(
+            w,
+            "| {:.2} – {:.2} | {} | {:.3e} | {} |",
+            win.pv_from, win.pv_to, win.decided, win.sigma, lam
+        );
+    }
+    let _ = writeln!(w);
+    match &l.lambda_of_sigma.fits {
+        Found::Value(fits) => {
+            let fl = &fits.filling;
+            let _ = writeln!(
+                w,
+                "- filling λ0(1 + εσ): λ0 = {:.0} ± {:.0} 1/m, ε = {:.3e} ± {:.3e}, χ² = {:.2} ({} dof)",
+                fl.lambda0, fl.lambda0_se, fl.epsilon, fl.epsilon_se, fl.chi2, fl.dof
+            );
+            match &fits.langmuir {
+                Found::Value(lm) => {
+                    let _ = writeln!(
+                        w,
+                        "- Langmuir λ0(1 − σ/σ_max): λ0 = {:.0} ± {:.0} 1/m, σ_max = {:.3e} ± {:.3e}, χ² = {:.2}",
+                        lm.lambda0, lm.lambda0_se, lm.sigma_max, lm.sigma_max_se, lm.chi2
+                    );
+                }
+                Found::Missing { reason, .. } => {
+                    let _ = writeln!(w, "- Langmuir: — ({reason})");
+                }
+            }
+            let _ = writeln!(
+                w,
+                "- constant: λ = {:.0} ± {:.0} 1/m, χ² = {:.2} ({} dof)",
+                fits.constant.lambda, fits.constant.lambda_se, fits.constant.chi2, fits.constant.dof
+            );
+            let _ = writeln!(w, "- better: **{}** — {}\n", fits.better, fits.why);
+        }
+        Found::Missing { reason, .. } => {
+            let _ = writeln!(w, "No fit of λ(σ): {reason}.\n");
+        }
+    }
+    let _ = writeln!(w, "## Permeability damage\n");
+    let _ = writeln!(
+        w,
+        "{} flow solves; final k/k0 = {:.4}{}.\n",
+        f.flow_solves,
+        f.final_k_over_k0,
+        f.clogged_at_s
+            .map(|t| format!("; the sample clogged at {t:.4} s"))
+            .unwrap_or_default()
+    );
+    let _ = writeln!(w, "| pore volumes | σ painted | k/k0 |");
+    let _ = writeln!(w, "|---:|---:|---:|");
+    for p in &l.beta.table {
+        let _ = writeln!(
+            w,
+            "| {:.2} | {:.3e} | {:.4} |",
+            p.pore_volumes, p.sigma_painted, p.k_over_k0
+        );
+    }
+    let _ = writeln!(
+        w,
+        "\nβ (k0/k = 1 + βσ) = {}, standard error {}.\n",
+        num(&l.beta.beta, |b| format!("{b:.1}")),
+        num(&l.beta.beta_se, |b| format!("{b:.1}"))
+    );
+    let _ = writeln!(w, "## Core-scale prediction\n");
+    match &l.core_prediction {
+        Found::Value(p) => {
+            let _ = writeln!(
+                w,
+                "Deep-bed filtration solver on a {:.3} m core at u = {:.3e} m/s (one pore volume = {:.1} s), \
+                 c0 = {:.3} %, λ(σ) = {:?} ({}), β = {}.\n",
+                p.length_m,
+                p.darcy_velocity_m_s,
+                p.pore_volume_time_s,
+                p.c0 * 100.0,
+                p.lambda_model,
+                p.lambda_source,
+                num(&p.beta, |b| format!("{b:.1}"))
+            );
+            let _ = writeln!(
+                w,
+                "After {} pore volumes: c_out/c0 = {:.4e}, J = ΔP/ΔP0 = {}, retained {:.3e} m³ per m² of core; \
+                 solver mass balance {:.1e}. {}\n",
+                p.pore_volumes,
+                p.final_effluent_ratio,
+                num(&p.final_impedance, |j| format!("{j:.4}")),
+                p.retained_per_area_m,
+                p.mass_balance_relative,
+                p.note
+            );
+        }
+        Found::Missing { reason, .. } => {
+            let _ = writeln!(w, "No prediction: {reason}.\n");
+        }
+    }
+    let _ = writeln!(w, "## Plots\n");
+    for p in plots {
+        let _ = writeln!(w, "![{p}](plots/{p}.png)\n");
+    }
+    for (p, why) in skipped {
+        let _ = writeln!(w, "- {p}: not drawn ({why})");
+    }
+    let _ = writeln!(
+        w,
+        "\nTables: tables/effluent.csv, tables/retention_profile.csv, tables/lambda_windows.csv, \
+         tables/rate_check.csv, tables/permeability.csv, tables/core_prediction.csv. \
+         ParaView: vtk/flow_{}.vti, vtk/particles.pvd, vtk/captures.vtp, vtk/pore_surface.vtp.",
+        sample.axis
+    );
+    s
+}

@@ -1,5 +1,7 @@
 //! `poretrap run` with particles on a small scene: exact mass balance in results.json, in the
-//! interval table and in events.csv; the same seed gives the same record.
+//! interval table and in events.csv; the same seed gives the same record. The run's post
+//! outputs (plots, report.md, VTK) are there and read back, `poretrap post` recomputes the same
+//! filtration section from the records, and broken records get exact errors.
 
 use std::path::Path;
 
@@ -96,4 +98,96 @@ fn a_small_filtration_run_balances_exactly_and_is_deterministic() {
         events,
         std::fs::read_to_string(d.join("b/events.csv")).unwrap()
     );
+    check_post_outputs(&d.join("a"), n("injected"));
+    check_post_command(d, &r["filtration"]);
+}
+
+/// Plots, report and VTK of a finished run.
+fn check_post_outputs(run: &Path, injected: u64) {
+    for name in ["effluent", "retention_profile", "rate_check"] {
+        for ext in ["svg", "png"] {
+            let p = run.join("plots").join(format!("{name}.{ext}"));
+            assert!(p.is_file(), "{} missing", p.display());
+        }
+    }
+    let report = std::fs::read_to_string(run.join("report.md")).unwrap();
+    assert!(report.starts_with("# small: filtration report"), "{report}");
+    assert!(report.contains("| effluent, −ln(c_out/c_in)/L |"), "{report}");
+    assert!(report.contains("![effluent](plots/effluent.png)"), "{report}");
+    // The particle series: every .vtp the .pvd lists reads back with vtkio, with its arrays.
+    let pvd = std::fs::read_to_string(run.join("vtk/particles.pvd")).unwrap();
+    let files: Vec<&str> = pvd
+        .split("file=\"")
+        .skip(1)
+        .map(|s| s.split('"').next().unwrap())
+        .collect();
+    assert!(files.len() >= 10, "{pvd}");
+    let mut max_points = 0;
+    for f in &files {
+        let vtk = vtkio::Vtk::import(run.join("vtk").join(f)).unwrap();
+        let vtkio::model::DataSet::PolyData { pieces, .. } = vtk.data else {
+            panic!("{f}: not poly data")
+        };
+        let vtkio::model::Piece::Inline(p) = &pieces[0] else {
+            panic!("{f}: not inline")
+        };
+        let names: Vec<&str> = p
+            .data
+            .point
+            .iter()
+            .map(|a| match a {
+                vtkio::model::Attribute::DataArray(d) => d.name.as_str(),
+                vtkio::model::Attribute::Field { name, .. } => name.as_str(),
+            })
+            .collect();
+        assert_eq!(names, ["diameter", "velocity", "state", "mechanism", "id"], "{f}");
+        max_points = max_points.max(p.num_points());
+    }
+    assert!(max_points > 0 && max_points as u64 <= injected);
+    for f in ["vtk/captures.vtp", "vtk/pore_surface.vtp"] {
+        let vtk = vtkio::Vtk::import(run.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert!(matches!(vtk.data, vtkio::model::DataSet::PolyData { .. }), "{f}");
+    }
+}
+
+/// `poretrap post` on a copy of the run: the same filtration section; broken records refused.
+fn check_post_command(d: &Path, filtration: &serde_json::Value) {
+    let (ok, log) = poretrap_parts(d, &["post", "b"]);
+    assert!(ok, "{log}");
+    let text = std::fs::read_to_string(d.join("b/results.json")).unwrap();
+    let r: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(&r["filtration"], filtration);
+    let events = std::fs::read_to_string(d.join("b/events.csv")).unwrap();
+    let lines = events.lines().count();
+    let cases = [
+        (
+            "events.csv",
+            events[..events.len() - 3].to_string(),
+            format!("error: b/events.csv:{lines}: the last line has no line end: the file is truncated"),
+        ),
+        (
+            "events.csv",
+            String::new(),
+            "error: b/events.csv: the file is empty; expected the header line 'id,diameter_m,injected_s,fate,fate_s,x_m,y_m,z_m,mechanism'".into(),
+        ),
+        (
+            "events.csv",
+            events.lines().take(3).map(|l| format!("{l}\n")).collect(),
+            format!("error: b/events.csv: 2 particle rows, but the last row of b/tables/intervals.csv counts {} injected: one of the two files is incomplete", filtration["injected"]),
+        ),
+        (
+            "tables/intervals.csv",
+            "time_s,pore_volumes\n".into(),
+            "error: b/tables/intervals.csv:1: expected the header 'time_s,pore_volumes,injected,exited,retained,in_flight,permeability_m2,pressure_drop_pa,painted_voxels', got 'time_s,pore_volumes'".into(),
+        ),
+    ];
+    for (file, text, message) in cases {
+        let path = d.join("b").join(file);
+        let keep = std::fs::read(&path).unwrap();
+        std::fs::write(&path, text).unwrap();
+        let o = common::poretrap(d, &["post", "b"]);
+        assert!(!o.ok(), "{file}: accepted\n{}", o.log());
+        assert_eq!(o.stderr.trim_end(), message);
+        std::fs::write(&path, keep).unwrap();
+    }
 }

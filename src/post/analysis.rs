@@ -99,6 +99,10 @@ pub struct MechanismShare {
 
 #[derive(Clone, Debug, Serialize)]
 pub struct LambdaResults {
+    /// Which particles the effluent and profile estimates use, and why.
+    pub cohort: String,
+    /// Particles of that cohort still in flight (left out of the estimates).
+    pub cohort_in_flight: usize,
     /// −ln(c_out/c_in)/L of the decided particles, 95 % Wilson interval.
     pub effluent_per_m: Found<Estimate>,
     /// Maximum-likelihood decay rate of the capture positions, 95 % interval.
@@ -179,8 +183,12 @@ pub fn analyse(
     let mut volumes = [0.0f64; 3];
     let mut counts = [0usize; 3];
     let mut positions = Vec::new();
-    let (mut exited, mut exited_elsewhere) = (0, 0);
+    let mut exited_elsewhere = 0;
+    let (cohort_end, cohort) = cohort_of(events, sample, t_end);
+    let mut cohort_in_flight = 0;
+    let mut cohort_exited = 0;
     for e in events {
+        let in_cohort = e.injected_s <= cohort_end;
         match e.fate {
             FateRecord::Retained {
                 position,
@@ -203,18 +211,21 @@ pub fn analyse(
                 };
                 volumes[k] += e.volume();
                 counts[k] += 1;
-                positions.push(position[axis].clamp(0.0, length));
+                if in_cohort {
+                    positions.push(position[axis].clamp(0.0, length));
+                }
             }
             FateRecord::Exited { position, .. } => {
                 if is_outlet_exit(&position, sample) {
-                    exited += 1;
+                    cohort_exited += usize::from(in_cohort);
                 } else {
                     exited_elsewhere += 1;
                 }
             }
-            FateRecord::InFlight => {}
+            FateRecord::InFlight => cohort_in_flight += usize::from(in_cohort),
         }
     }
+    let exited = cohort_exited;
     let total_volume: f64 = volumes.iter().sum();
     let retention_by_mechanism = ["straining", "bridging", "deposition"]
         .iter()
@@ -368,6 +379,8 @@ pub fn analyse(
         mechanisms,
         retention_by_mechanism,
         lambda: LambdaResults {
+            cohort,
+            cohort_in_flight,
             effluent_per_m,
             profile_per_m,
             profile_binned_per_m,
@@ -395,6 +408,36 @@ pub fn analyse(
         rates,
         sample_model,
         core,
+    }
+}
+
+/// Fewest decided particles for the one-pore-volume cohort to be used.
+const MIN_COHORT: usize = 20;
+
+/// The particles the effluent and profile estimates rest on: those injected at least one pore
+/// volume before the end of the record, when enough of them have a known fate. A particle
+/// injected later is decided only if it was caught (or passed) quickly, which biases λ upwards.
+fn cohort_of(events: &[EventRow], sample: &SampleInfo, t_end: f64) -> (f64, String) {
+    let t_cut = t_end - sample.pore_volume_time_s;
+    let decided = events
+        .iter()
+        .filter(|e| e.injected_s <= t_cut && !matches!(e.fate, FateRecord::InFlight))
+        .count();
+    if decided >= MIN_COHORT {
+        (
+            t_cut,
+            format!(
+                "particles injected before {:.2} pore volumes, one pore volume before the end of the record ({decided} with a known fate); later ones are decided only when their fate came early",
+                t_cut / sample.pore_volume_time_s
+            ),
+        )
+    } else {
+        (
+            f64::INFINITY,
+            format!(
+                "all particles with a known fate: only {decided} of those injected one pore volume before the end of the record are decided, so the estimates lean towards early captures (λ biased upwards); inject more pore volumes"
+            ),
+        )
     }
 }
 
@@ -447,3 +490,7 @@ fn choose_model(
         "no λ from the run (too few decided particles): no core-scale prediction".into(),
     )
 }
+
+#[cfg(test)]
+#[path = "analysis_tests.rs"]
+mod tests;

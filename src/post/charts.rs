@@ -3,7 +3,7 @@
 //! data is left out, and `skipped` says why.
 
 use super::analysis::Analysis;
-use super::plots::{Chart, Mark, Series};
+use super::plots::{Chart, Corner, Mark, Series};
 use super::sample::SampleInfo;
 
 /// Charts to draw and charts left out with the reason.
@@ -12,14 +12,23 @@ pub struct RunCharts {
     pub skipped: Vec<(&'static str, String)>,
 }
 
-fn chart(title: &str, x: &str, y: &str, series: Vec<Series>, log_y: bool) -> Chart {
+fn chart(title: &str, x: &str, y: &str, series: Vec<Series>, log_y: bool, legend_at: Corner) -> Chart {
     Chart {
         title: title.into(),
         x_label: x.into(),
         y_label: y.into(),
         series,
         log_y,
+        legend_at,
     }
+}
+
+/// A logarithmic axis only pays when the positive values span more than `decades`.
+fn spans_decades(values: impl Iterator<Item = f64>, decades: f64) -> bool {
+    let (lo, hi) = values
+        .filter(|v| *v > 0.0 && v.is_finite())
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    hi > 0.0 && (hi / lo).log10() > decades
 }
 
 /// All charts of a run.
@@ -45,9 +54,18 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
         measured.clone(),
         Mark::LineAndPoints,
     )];
+    if let Some(e) = f.lambda.effluent_per_m.value() {
+        let plateau = (-e.value * sample.length_m).exp();
+        let pv_end = a.effluent.last().map(|b| b.pv_to).unwrap_or(1.0);
+        series.push(Series::new(
+            format!("clean-bed plateau exp(−λL) = {plateau:.3}, λ from the effluent"),
+            vec![(0.0, plateau), (pv_end, plateau)],
+            Mark::Line,
+        ));
+    }
     if let Some(m) = &a.sample_model {
         series.push(Series::new(
-            "deep-bed filtration model, fitted λ(σ)",
+            "deep-bed filtration model (piston flow, breakthrough at 1 PV)",
             m.pore_volumes
                 .iter()
                 .copied()
@@ -67,6 +85,7 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
                 "c_out / c_in",
                 series,
                 false,
+                Corner::UpperLeft,
             ))
         },
     );
@@ -110,7 +129,8 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
                 &format!("distance from the inlet along {}, mm", sample.axis),
                 "σ (retained volume / bulk volume)",
                 series,
-                true,
+                spans_decades(a.profile.iter().map(|s| s.sigma), 1.3),
+                Corner::UpperRight,
             ))
         },
     );
@@ -141,28 +161,28 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
                 .collect()
         };
         let fl = &fits.filling;
-        series.push(Series::new(
-            format!(
+        let tag = |name: &str| if fits.better == name { " (better)" } else { "" };
+        // A falling line is both forms at once (ε = −1/σmax): one curve, both labels.
+        let label = match fits.langmuir.value() {
+            Some(l) => format!(
+                "λ0(1+εσ) = λ0(1−σ/σmax): λ0 = {:.0}, ε = {:.3e}, σmax = {:.3e}{}",
+                fl.lambda0,
+                fl.epsilon,
+                l.sigma_max,
+                tag("langmuir")
+            ),
+            None => format!(
                 "λ0(1+εσ): λ0 = {:.0}, ε = {:.3e}{}",
                 fl.lambda0,
                 fl.epsilon,
-                if fits.better == "filling" { " (better)" } else { "" }
+                tag("filling")
             ),
+        };
+        series.push(Series::new(
+            label,
             line(&|s| fl.lambda0 * (1.0 + fl.epsilon * s)),
             Mark::Line,
         ));
-        if let Some(l) = fits.langmuir.value() {
-            series.push(Series::new(
-                format!(
-                    "Langmuir: λ0 = {:.0}, σmax = {:.3e}{}",
-                    l.lambda0,
-                    l.sigma_max,
-                    if fits.better == "langmuir" { " (better)" } else { "" }
-                ),
-                line(&|s| l.lambda0 * (1.0 - s / l.sigma_max)),
-                Mark::Line,
-            ));
-        }
         let c = fits.constant.lambda;
         series.push(Series::new(
             format!(
@@ -184,6 +204,7 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
                 "λ, 1/m",
                 series,
                 false,
+                Corner::UpperRight,
             ))
         },
     );
@@ -219,35 +240,39 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
                 "k / k0",
                 series,
                 false,
+                Corner::UpperRight,
             ))
         },
     );
 
-    // Rate check.
-    let measured: Vec<(f64, f64)> = a
-        .rates
-        .iter()
-        .map(|r| (r.pore_volumes, r.measured_dsigma_dt))
+    // Rate check, integrated: σ(t) measured against ∫ λ u c̄ dt.
+    let measured: Vec<(f64, f64)> = std::iter::once((0.0, 0.0))
+        .chain(a.rates.iter().map(|r| (r.pore_volumes, r.sigma)))
         .collect();
-    let predicted: Vec<(f64, f64)> = a
-        .rates
-        .iter()
-        .filter_map(|r| Some((r.pore_volumes, r.predicted_dsigma_dt?)))
-        .collect();
+    let mut predicted = vec![(0.0, 0.0)];
+    let (mut t0, mut acc) = (0.0, 0.0);
+    for r in &a.rates {
+        if let Some(p) = r.predicted_dsigma_dt {
+            acc += p * (r.time_s - t0);
+            predicted.push((r.pore_volumes, acc));
+        }
+        t0 = r.time_s;
+    }
     add(
         "rate_check",
-        if measured.is_empty() {
+        if a.rates.is_empty() {
             Err("no interval".into())
         } else {
             Ok(chart(
-                &format!("{}: rate of entrapment", sample.name),
+                &format!("{}: rate of entrapment, integrated", sample.name),
                 "pore volumes injected",
-                "dσ/dt, 1/s",
+                "σ of the whole sample",
                 vec![
-                    Series::new("measured (whole sample)", measured, Mark::LineAndPoints),
-                    Series::new("λ u c̄ (λ from the effluent)", predicted, Mark::Line),
+                    Series::new("measured: retained particles / bulk volume", measured, Mark::LineAndPoints),
+                    Series::new("∫ λ u c dt: λ from the effluent, c = suspended volume / pore volume", predicted, Mark::Line),
                 ],
                 false,
+                Corner::UpperLeft,
             ))
         },
     );
@@ -261,7 +286,6 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
                 .copied()
                 .zip(r.effluent_ratio.iter().copied())
                 .collect();
-            let tiny = effluent.iter().all(|p| p.1 < 1e-3);
             add(
                 "core_effluent",
                 Ok(chart(
@@ -271,8 +295,9 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
                     ),
                     "pore volumes injected",
                     "c_out / c0",
-                    vec![Series::new("DBF solver, fitted λ(σ)", effluent, Mark::Line)],
-                    tiny,
+                    vec![Series::new("DBF solver, λ(σ) of the run", effluent.clone(), Mark::Line)],
+                    spans_decades(effluent.iter().map(|p| p.1), 2.0),
+                    Corner::LowerRight,
                 )),
             );
             if p.final_impedance.value().is_some() {
@@ -292,6 +317,7 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
                             Mark::Line,
                         )],
                         false,
+                        Corner::UpperLeft,
                     )),
                 );
             } else {
@@ -309,6 +335,7 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
                         Mark::Line,
                     )],
                     false,
+                    Corner::UpperRight,
                 )),
             );
         }

@@ -45,6 +45,49 @@ pub struct Chart {
     pub y_label: String,
     pub series: Vec<Series>,
     pub log_y: bool,
+    /// Where the legend box goes (put it where the data are not).
+    pub legend_at: Corner,
+}
+
+/// A corner of the plotting area.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Corner {
+    UpperLeft,
+    #[default]
+    UpperRight,
+    LowerLeft,
+    LowerRight,
+}
+
+impl Corner {
+    fn position(self) -> SeriesLabelPosition {
+        match self {
+            Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
+            Corner::UpperRight => SeriesLabelPosition::UpperRight,
+            Corner::LowerLeft => SeriesLabelPosition::LowerLeft,
+            Corner::LowerRight => SeriesLabelPosition::LowerRight,
+        }
+    }
+}
+
+/// Tick label: plain for ordinary magnitudes (up to 4 significant digits, no trailing zeros),
+/// scientific for very small or very large ones.
+pub fn tick_label(v: &f64) -> String {
+    let a = v.abs();
+    // Below 1e-14 a tick is round-off around zero (no plotted quantity is that small).
+    if a < 1e-14 {
+        return "0".into();
+    }
+    if !(1e-3..1e5).contains(&a) {
+        return format!("{v:.2e}");
+    }
+    let decimals = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -187,6 +230,9 @@ where
                 .x_desc(chart.x_label.as_str())
                 .y_desc(chart.y_label.as_str())
                 .label_style(("sans-serif", 14))
+                .axis_desc_style(("sans-serif", 16))
+                .x_label_formatter(&tick_label)
+                .y_label_formatter(&tick_label)
                 .draw()
                 .map_err(|e| draw_error(chart, e))?;
             for (i, s) in chart.series.iter().enumerate() {
@@ -206,7 +252,7 @@ where
                 }
                 if matches!(s.mark, Mark::Points | Mark::LineAndPoints) {
                     let series = ctx
-                        .draw_series(finite.iter().map(|&p| Circle::new(p, 3, color.filled())))
+                        .draw_series(finite.iter().map(|&p| Circle::new(p, 4, color.filled())))
                         .map_err(|e| draw_error(chart, e))?;
                     if s.mark == Mark::Points {
                         series
@@ -232,6 +278,7 @@ where
                 }
             }
             ctx.configure_series_labels()
+                .position(chart.legend_at.position())
                 .background_style(WHITE.mix(0.8))
                 .border_style(BLACK)
                 .label_font(("sans-serif", 14))
@@ -282,6 +329,7 @@ mod tests {
                 },
             ],
             log_y,
+            legend_at: Corner::UpperRight,
         }
     }
 
@@ -297,6 +345,16 @@ mod tests {
             let png = render_png(&chart(log_y)).unwrap();
             assert_eq!(&png[1..4], b"PNG");
         }
+    }
+
+    #[test]
+    fn tick_labels_are_short() {
+        assert_eq!(tick_label(&0.0), "0");
+        assert_eq!(tick_label(&-6.78e-21), "0");
+        assert_eq!(tick_label(&0.25), "0.25");
+        assert_eq!(tick_label(&1000.0), "1000");
+        assert_eq!(tick_label(&0.00035), "3.50e-4");
+        assert_eq!(tick_label(&2.95e-8), "2.95e-8");
     }
 
     #[test]

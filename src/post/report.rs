@@ -1,6 +1,7 @@
 //! `report.md`: the numbers and plots of a run on one page.
 
 use super::analysis::Analysis;
+use super::dbf_solver::LambdaModel;
 use super::found::Found;
 use super::lambda::Estimate;
 use super::sample::SampleInfo;
@@ -13,6 +14,18 @@ fn est(e: &Found<Estimate>) -> String {
             e.value, e.low, e.high, e.count
         ),
         Found::Missing { reason, .. } => format!("— ({reason})"),
+    }
+}
+
+fn model(m: &LambdaModel) -> String {
+    match *m {
+        LambdaModel::Constant { lambda0 } => format!("constant λ = {lambda0:.0} 1/m"),
+        LambdaModel::Linear { lambda0, epsilon } => {
+            format!("λ = {lambda0:.0} (1 + {epsilon:.3e} σ) 1/m")
+        }
+        LambdaModel::Langmuir { lambda0, sigma_max } => {
+            format!("λ = {lambda0:.0} (1 − σ/{sigma_max:.3e}) 1/m")
+        }
     }
 }
 
@@ -85,6 +98,11 @@ pub fn report_markdown(
     let _ = writeln!(w, "| retention profile (likelihood) | {} |", est(&l.profile_per_m));
     let _ = writeln!(w, "| retention profile (slope of ln σ) | {} |", est(&l.profile_binned_per_m));
     let _ = writeln!(w, "| rates, dσ/dt = λ u c | {} |\n", est(&l.rate_per_m));
+    let _ = writeln!(
+        w,
+        "Effluent and profile estimates use {}; {} of them still in flight are left out.\n",
+        l.cohort, l.cohort_in_flight
+    );
     let _ = writeln!(w, "### λ(σ) over windows of injected volume\n");
     let _ = writeln!(w, "| pore volumes | decided | σ | λ, 1/m (95 %) |");
     let _ = writeln!(w, "|---|---:|---:|---|");
@@ -162,12 +180,12 @@ pub fn report_markdown(
             let _ = writeln!(
                 w,
                 "Deep-bed filtration solver on a {:.3} m core at u = {:.3e} m/s (one pore volume = {:.1} s), \
-                 c0 = {:.3} %, λ(σ) = {:?} ({}), β = {}.\n",
+                 c0 = {:.3} %, {} ({}), β = {}.\n",
                 p.length_m,
                 p.darcy_velocity_m_s,
                 p.pore_volume_time_s,
                 p.c0 * 100.0,
-                p.lambda_model,
+                model(&p.lambda_model),
                 p.lambda_source,
                 num(&p.beta, |b| format!("{b:.1}"))
             );

@@ -36,8 +36,9 @@ pub struct Window {
 
 /// Fewest decided particles a window needs to enter the fit.
 pub const MIN_DECIDED: usize = 10;
-/// Smallest decided fraction a window needs (late windows are biased towards fast fates).
-pub const MIN_DECIDED_FRACTION: f64 = 0.5;
+/// Smallest decided fraction a window needs: the particles of a late window are decided only
+/// when their fate came early, which biases λ upwards.
+pub const MIN_DECIDED_FRACTION: f64 = 0.9;
 
 /// Windows of λ over `windows` equal spans of injection time [0, t_end].
 pub fn lambda_windows(
@@ -85,7 +86,11 @@ pub fn lambda_windows(
                 high: None,
                 note: None,
             };
-            if decided < MIN_DECIDED {
+            if b > t_end - sample.pore_volume_time_s + 1e-9 * t_end {
+                w.note = Some(
+                    "ends less than one pore volume before the end of the record: its particles are decided only when caught early".into(),
+                );
+            } else if decided < MIN_DECIDED {
                 w.note = Some(format!("{decided} decided particles, fewer than {MIN_DECIDED}"));
             } else if decided_fraction < MIN_DECIDED_FRACTION {
                 w.note = Some(format!(
@@ -156,7 +161,7 @@ pub fn fit_windows(windows: &[Window]) -> Found<LambdaOfSigmaFits> {
         .collect();
     if used.len() < 3 {
         return Found::missing(format!(
-            "{} of {} windows have enough decided particles (at least {MIN_DECIDED} and {:.0} % known fates); a fit of λ(σ) needs 3",
+            "{} of {} windows have enough decided particles (injected one pore volume before the end, at least {MIN_DECIDED} and {:.0} % with known fates); a fit of λ(σ) needs 3",
             used.len(),
             windows.len(),
             100.0 * MIN_DECIDED_FRACTION

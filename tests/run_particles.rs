@@ -112,8 +112,14 @@ fn check_post_outputs(run: &Path, injected: u64) {
     }
     let report = std::fs::read_to_string(run.join("report.md")).unwrap();
     assert!(report.starts_with("# small: filtration report"), "{report}");
-    assert!(report.contains("| effluent, −ln(c_out/c_in)/L |"), "{report}");
-    assert!(report.contains("![effluent](plots/effluent.png)"), "{report}");
+    assert!(
+        report.contains("| effluent, −ln(c_out/c_in)/L |"),
+        "{report}"
+    );
+    assert!(
+        report.contains("![effluent](plots/effluent.png)"),
+        "{report}"
+    );
     // The particle series: every .vtp the .pvd lists reads back with vtkio, with its arrays.
     let pvd = std::fs::read_to_string(run.join("vtk/particles.pvd")).unwrap();
     let files: Vec<&str> = pvd
@@ -140,13 +146,20 @@ fn check_post_outputs(run: &Path, injected: u64) {
                 vtkio::model::Attribute::Field { name, .. } => name.as_str(),
             })
             .collect();
-        assert_eq!(names, ["diameter", "velocity", "state", "mechanism", "id"], "{f}");
+        assert_eq!(
+            names,
+            ["diameter", "velocity", "state", "mechanism", "id"],
+            "{f}"
+        );
         max_points = max_points.max(p.num_points());
     }
     assert!(max_points > 0 && max_points as u64 <= injected);
     for f in ["vtk/captures.vtp", "vtk/pore_surface.vtp"] {
         let vtk = vtkio::Vtk::import(run.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
-        assert!(matches!(vtk.data, vtkio::model::DataSet::PolyData { .. }), "{f}");
+        assert!(
+            matches!(vtk.data, vtkio::model::DataSet::PolyData { .. }),
+            "{f}"
+        );
     }
 }
 

@@ -18,7 +18,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         poretrap::post::analysis::PostSettings::default()
     };
     let f = poretrap::pipeline::post_stage::post_process(&args.run_dir, &settings)?;
-    let show = |e: &poretrap::post::found::Found<poretrap::post::lambda::Estimate>| match e.value() {
+    let show = |e: &poretrap::post::found::Found<poretrap::post::lambda::Estimate>| match e.value()
+    {
         Some(e) => format!("{:.1} 1/m (95 %: {:.1} to {:.1})", e.value, e.low, e.high),
         None => format!("none ({})", e.reason().unwrap_or("")),
     };
@@ -26,11 +27,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         "injected {}, exited {}, retained {}, in flight {}",
         f.injected, f.exited, f.retained, f.in_flight
     );
-    println!("lambda from the effluent: {}", show(&f.lambda.effluent_per_m));
-    println!("lambda from the profile:  {}", show(&f.lambda.profile_per_m));
     println!(
-        "report in {}",
-        args.run_dir.join("report.md").display()
+        "lambda from the effluent: {}",
+        show(&f.lambda.effluent_per_m)
     );
+    println!(
+        "lambda from the profile:  {}",
+        show(&f.lambda.profile_per_m)
+    );
+    println!("report in {}", args.run_dir.join("report.md").display());
     Ok(ExitCode::SUCCESS)
 }

@@ -3,12 +3,12 @@
 //! (events.csv) and the interval table, plus the particle VTK series while the loop runs.
 
 use super::flow_stage::{stokes_params, FlowOutcome};
-use super::plan::{FlowPlan, ParticlePlan};
-use crate::coupling::native::{NativeFlow, NativeParticles};
-use crate::coupling::run::{run_loop, CoupledRun, IntervalRecord, Schedule};
 use super::output::write_json;
 use super::particle_frames::FrameWriter;
+use super::plan::{FlowPlan, ParticlePlan};
 use super::post_stage::SAMPLE_FILE;
+use crate::coupling::native::{NativeFlow, NativeParticles};
+use crate::coupling::run::{run_loop, CoupledRun, IntervalRecord, Schedule};
 use crate::coupling::FlowSolver;
 use crate::geom::Axis;
 use crate::image::voxel::PoreMask;
@@ -52,8 +52,8 @@ pub fn run_particles(
     let porosity = fluid.porosity();
     let pore_volume_time = porosity * length / particles.darcy_velocity;
     let duration = particles.pore_volumes * pore_volume_time;
-    let cross_section = fluid.dims.iter().product::<usize>() as f64 * fluid.voxel_size.powi(3)
-        / length;
+    let cross_section =
+        fluid.dims.iter().product::<usize>() as f64 * fluid.voxel_size.powi(3) / length;
     let sample = SampleInfo {
         name: name.to_string(),
         axis,

@@ -40,11 +40,10 @@ pub fn post_outputs(dir: &Path, settings: &PostSettings) -> Result<Filtration> {
         events_from_reader(f, s)
     })?;
     let intervals_name = "tables/intervals.csv";
-    let intervals = records::from_path(
-        &dir.join(intervals_name),
-        &shown(intervals_name),
-        |f, s| intervals_from_reader(f, s),
-    )?;
+    let intervals =
+        records::from_path(&dir.join(intervals_name), &shown(intervals_name), |f, s| {
+            intervals_from_reader(f, s)
+        })?;
     let last = intervals.last().expect("at least one row");
     if events.len() as u64 != last.injected {
         bail!(
@@ -67,7 +66,10 @@ pub fn post_outputs(dir: &Path, settings: &PostSettings) -> Result<Filtration> {
     for (name, chart) in &charts.charts {
         match (render_svg(chart), render_png(chart)) {
             (Ok(svg), Ok(png)) => {
-                write_atomic(&dir.join("plots").join(format!("{name}.svg")), svg.as_bytes())?;
+                write_atomic(
+                    &dir.join("plots").join(format!("{name}.svg")),
+                    svg.as_bytes(),
+                )?;
                 write_atomic(&dir.join("plots").join(format!("{name}.png")), &png)?;
                 drawn.push(*name);
             }
@@ -217,7 +219,12 @@ fn write_captures(dir: &Path, events: &[records::EventRow]) -> Result<()> {
                 position,
                 time,
                 mechanism,
-            } => (position, time, 1.0, super::particle_frames::mechanism_code(mechanism)),
+            } => (
+                position,
+                time,
+                1.0,
+                super::particle_frames::mechanism_code(mechanism),
+            ),
             FateRecord::Exited { position, time } => (position, time, 2.0, 0.0),
             FateRecord::InFlight => continue,
         };
@@ -228,10 +235,26 @@ fn write_captures(dir: &Path, events: &[records::EventRow]) -> Result<()> {
         time.push(t as f32);
     }
     let arrays = vec![
-        PointArray { name: "diameter".into(), components: 1, values: d },
-        PointArray { name: "state".into(), components: 1, values: state },
-        PointArray { name: "mechanism".into(), components: 1, values: mech },
-        PointArray { name: "time".into(), components: 1, values: time },
+        PointArray {
+            name: "diameter".into(),
+            components: 1,
+            values: d,
+        },
+        PointArray {
+            name: "state".into(),
+            components: 1,
+            values: state,
+        },
+        PointArray {
+            name: "mechanism".into(),
+            components: 1,
+            values: mech,
+        },
+        PointArray {
+            name: "time".into(),
+            components: 1,
+            values: time,
+        },
     ];
     let vtk = points(
         "poretrap final fates: state 1 retained 2 exited; mechanism 1 straining 2 bridging 3 deposition; m, s",

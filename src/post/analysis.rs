@@ -6,7 +6,9 @@ use super::dbf_solver::{CoreFlood, CoreFloodResult, LambdaModel};
 use super::fit::fit_beta;
 use super::found::Found;
 use super::history::*;
-use super::lambda::{lambda_from_binned_profile, lambda_from_effluent, lambda_from_profile, Estimate};
+use super::lambda::{
+    lambda_from_binned_profile, lambda_from_effluent, lambda_from_profile, Estimate,
+};
 use super::records::{EventRow, FateRecord, IntervalRow};
 use super::sample::SampleInfo;
 use super::windows::{fit_windows, lambda_windows, LambdaOfSigmaFits, Window};
@@ -261,10 +263,10 @@ pub fn analyse(
     let profile = retention_profile(events, sample, settings.slices);
     let centres: Vec<f64> = profile.iter().map(|s| 0.5 * (s.x_from + s.x_to)).collect();
     let slice_counts: Vec<f64> = profile.iter().map(|s| s.retained as f64).collect();
-    let profile_binned_per_m = Found::from_option(
-        lambda_from_binned_profile(&centres, &slice_counts),
-        || "fewer than three slices hold a retained particle".into(),
-    );
+    let profile_binned_per_m =
+        Found::from_option(lambda_from_binned_profile(&centres, &slice_counts), || {
+            "fewer than three slices hold a retained particle".into()
+        });
 
     let v_particle = mean_particle_volume(events);
     let sigma_history = sigma_history(intervals, sample, v_particle);

@@ -152,7 +152,10 @@ fn both_estimators_and_the_rates_recover_a_known_lambda_from_records() {
     // The effluent plateau after breakthrough is e^(−λL) = 0.368.
     let late: Vec<f64> = a.effluent.iter().skip(5).filter_map(|b| b.ratio).collect();
     let mean = late.iter().sum::<f64>() / late.len() as f64;
-    assert!((mean / (-1.0f64).exp() - 1.0).abs() < 0.02, "plateau {mean}");
+    assert!(
+        (mean / (-1.0f64).exp() - 1.0).abs() < 0.02,
+        "plateau {mean}"
+    );
 }
 
 #[test]

@@ -12,7 +12,14 @@ pub struct RunCharts {
     pub skipped: Vec<(&'static str, String)>,
 }
 
-fn chart(title: &str, x: &str, y: &str, series: Vec<Series>, log_y: bool, legend_at: Corner) -> Chart {
+fn chart(
+    title: &str,
+    x: &str,
+    y: &str,
+    series: Vec<Series>,
+    log_y: bool,
+    legend_at: Corner,
+) -> Chart {
     Chart {
         title: title.into(),
         x_label: x.into(),
@@ -27,7 +34,9 @@ fn chart(title: &str, x: &str, y: &str, series: Vec<Series>, log_y: bool, legend
 fn spans_decades(values: impl Iterator<Item = f64>, decades: f64) -> bool {
     let (lo, hi) = values
         .filter(|v| *v > 0.0 && v.is_finite())
-        .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
     hi > 0.0 && (hi / lo).log10() > decades
 }
 
@@ -98,7 +107,11 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
         .filter(|s| s.sigma > 0.0)
         .map(|s| (0.5 * (s.x_from + s.x_to) * mm, s.sigma))
         .collect();
-    let mut series = vec![Series::new("retained (slices)", slices.clone(), Mark::Points)];
+    let mut series = vec![Series::new(
+        "retained (slices)",
+        slices.clone(),
+        Mark::Points,
+    )];
     if let Some(p) = f.lambda.profile_per_m.value() {
         let total: f64 = a.profile.iter().map(|s| s.sigma).sum::<f64>() / a.profile.len() as f64;
         let (l, len) = (p.value, sample.length_m);
@@ -187,7 +200,11 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
         series.push(Series::new(
             format!(
                 "constant λ = {c:.0}{}",
-                if fits.better == "constant" { " (no trend)" } else { "" }
+                if fits.better == "constant" {
+                    " (no trend)"
+                } else {
+                    ""
+                }
             ),
             line(&|_| c),
             Mark::Line,
@@ -268,8 +285,16 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
                 "pore volumes injected",
                 "σ of the whole sample",
                 vec![
-                    Series::new("measured: retained particles / bulk volume", measured, Mark::LineAndPoints),
-                    Series::new("∫ λ u c dt: λ from the effluent, c = suspended volume / pore volume", predicted, Mark::Line),
+                    Series::new(
+                        "measured: retained particles / bulk volume",
+                        measured,
+                        Mark::LineAndPoints,
+                    ),
+                    Series::new(
+                        "∫ λ u c dt: λ from the effluent, c = suspended volume / pore volume",
+                        predicted,
+                        Mark::Line,
+                    ),
                 ],
                 false,
                 Corner::UpperLeft,
@@ -295,7 +320,11 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
                     ),
                     "pore volumes injected",
                     "c_out / c0",
-                    vec![Series::new("DBF solver, λ(σ) of the run", effluent.clone(), Mark::Line)],
+                    vec![Series::new(
+                        "DBF solver, λ(σ) of the run",
+                        effluent.clone(),
+                        Mark::Line,
+                    )],
                     spans_decades(effluent.iter().map(|p| p.1), 2.0),
                     Corner::LowerRight,
                 )),
@@ -304,7 +333,10 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
                 add(
                     "core_impedance",
                     Ok(chart(
-                        &format!("core prediction: impedance, β = {:.1}", p.beta.value().copied().unwrap_or(0.0)),
+                        &format!(
+                            "core prediction: impedance, β = {:.1}",
+                            p.beta.value().copied().unwrap_or(0.0)
+                        ),
                         "pore volumes injected",
                         "J = ΔP / ΔP0",
                         vec![Series::new(
@@ -326,7 +358,10 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
             add(
                 "core_retention",
                 Ok(chart(
-                    &format!("core prediction: σ(x) after {} pore volumes", p.pore_volumes),
+                    &format!(
+                        "core prediction: σ(x) after {} pore volumes",
+                        p.pore_volumes
+                    ),
                     "distance from the inlet, m",
                     "σ",
                     vec![Series::new(

@@ -220,7 +220,8 @@ pub fn rate_check(
         (t0, ret0, fl0) = (r.time_s, r.retained, r.in_flight);
     }
     let net = intervals.last().map(|r| r.retained).unwrap_or(0);
-    let lambda_rate = (flight_time > 0.0 && net > 0).then(|| (net as f64 * phi / (u * flight_time), net));
+    let lambda_rate =
+        (flight_time > 0.0 && net > 0).then(|| (net as f64 * phi / (u * flight_time), net));
     (rows, lambda_rate)
 }
 

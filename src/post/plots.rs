@@ -210,12 +210,10 @@ where
         range(pts().map(|p| p.0), false).ok_or_else(|| PlotError::Empty(chart.title.clone()))?;
     let bars = || chart.series.iter().flat_map(|s| s.y_range.iter());
     let yr = range(
-        pts()
-            .map(|p| p.1)
-            .chain(bars().flat_map(|b| [b.0, b.1])),
+        pts().map(|p| p.1).chain(bars().flat_map(|b| [b.0, b.1])),
         chart.log_y,
     )
-        .ok_or_else(|| PlotError::Empty(chart.title.clone()))?;
+    .ok_or_else(|| PlotError::Empty(chart.title.clone()))?;
     root.fill(&WHITE).map_err(|e| draw_error(chart, e))?;
     let mut builder = ChartBuilder::on(root);
     builder

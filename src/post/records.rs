@@ -354,7 +354,10 @@ mod tests {
     fn bad_interval_tables_give_exact_messages() {
         let header = format!("{INTERVALS_HEADER}\n");
         let row = "2.2e-3,0.020000,8,1,2,5,6.2e-12,5.08e1,0\n";
-        assert_eq!(intervals(&format!("{header}{row}")).unwrap()[0].in_flight, 5);
+        assert_eq!(
+            intervals(&format!("{header}{row}")).unwrap()[0].in_flight,
+            5
+        );
         let cases = [
             (header.clone(), "tables/intervals.csv: no rows after the header: the run recorded no coupling interval".to_string()),
             (format!("{header}{}", &row[..20]), "tables/intervals.csv:2: the last line has no line end: the file is truncated".into()),

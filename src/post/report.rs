@@ -68,7 +68,10 @@ pub fn report_markdown(
         sample.planned_pore_volumes
     );
     let _ = writeln!(w, "## Particles\n");
-    let _ = writeln!(w, "| injected | exited (outlet) | exited elsewhere | retained | in flight |");
+    let _ = writeln!(
+        w,
+        "| injected | exited (outlet) | exited elsewhere | retained | in flight |"
+    );
     let _ = writeln!(w, "|---:|---:|---:|---:|---:|");
     let _ = writeln!(
         w,
@@ -94,9 +97,21 @@ pub fn report_markdown(
     let _ = writeln!(w, "## Filtration coefficient λ\n");
     let _ = writeln!(w, "| estimator | λ |");
     let _ = writeln!(w, "|---|---|");
-    let _ = writeln!(w, "| effluent, −ln(c_out/c_in)/L | {} |", est(&l.effluent_per_m));
-    let _ = writeln!(w, "| retention profile (likelihood) | {} |", est(&l.profile_per_m));
-    let _ = writeln!(w, "| retention profile (slope of ln σ) | {} |", est(&l.profile_binned_per_m));
+    let _ = writeln!(
+        w,
+        "| effluent, −ln(c_out/c_in)/L | {} |",
+        est(&l.effluent_per_m)
+    );
+    let _ = writeln!(
+        w,
+        "| retention profile (likelihood) | {} |",
+        est(&l.profile_per_m)
+    );
+    let _ = writeln!(
+        w,
+        "| retention profile (slope of ln σ) | {} |",
+        est(&l.profile_binned_per_m)
+    );
     let _ = writeln!(w, "| rates, dσ/dt = λ u c | {} |\n", est(&l.rate_per_m));
     let _ = writeln!(
         w,
@@ -141,7 +156,10 @@ pub fn report_markdown(
             let _ = writeln!(
                 w,
                 "- constant: λ = {:.0} ± {:.0} 1/m, χ² = {:.2} ({} dof)",
-                fits.constant.lambda, fits.constant.lambda_se, fits.constant.chi2, fits.constant.dof
+                fits.constant.lambda,
+                fits.constant.lambda_se,
+                fits.constant.chi2,
+                fits.constant.dof
             );
             let _ = writeln!(w, "- better: **{}** — {}\n", fits.better, fits.why);
         }

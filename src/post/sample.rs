@@ -54,7 +54,9 @@ impl SampleInfo {
         ];
         for (key, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("{file}: {key}: expected a positive number, got {v}"));
+                return Err(format!(
+                    "{file}: {key}: expected a positive number, got {v}"
+                ));
             }
         }
         Ok(info)

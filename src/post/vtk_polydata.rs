@@ -231,7 +231,9 @@ mod tests {
         };
         assert_eq!(offsets, vec![4, 8, 12, 16, 20, 24]);
         let coords = p.points.into_vec::<f64>().unwrap();
-        assert!(coords.iter().all(|&c| (c - 1e-6).abs() < 1e-18 || (c - 2e-6).abs() < 1e-18));
+        assert!(coords
+            .iter()
+            .all(|&c| (c - 1e-6).abs() < 1e-18 || (c - 2e-6).abs() < 1e-18));
     }
 
     #[test]

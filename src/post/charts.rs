@@ -150,21 +150,42 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
 
     // λ(σ) windows with fits.
     let table = &f.lambda.lambda_of_sigma.table;
-    let used: Vec<_> = table.iter().filter(|w| w.lambda_per_m.is_some()).collect();
-    let mut windows = Series::new(
-        "windows of injected volume (95 %)",
-        used.iter()
-            .map(|w| (w.sigma, w.lambda_per_m.unwrap_or(f64::NAN)))
-            .collect(),
-        Mark::Points,
-    );
-    windows.y_range = used
+    let with_error_bars = |label: &str, ws: &[&super::windows::Window], mark| {
+        let mut series = Series::new(
+            label,
+            ws.iter()
+                .map(|w| (w.sigma, w.lambda_per_m.unwrap_or(f64::NAN)))
+                .collect(),
+            mark,
+        );
+        series.y_range = ws
+            .iter()
+            .map(|w| (w.low.unwrap_or(f64::NAN), w.high.unwrap_or(f64::NAN)))
+            .collect();
+        series
+    };
+    let used: Vec<_> = table.iter().filter(|w| w.used).collect();
+    let unused: Vec<_> = table
         .iter()
-        .map(|w| (w.low.unwrap_or(f64::NAN), w.high.unwrap_or(f64::NAN)))
+        .filter(|w| !w.used && w.lambda_per_m.is_some())
         .collect();
-    let mut series = vec![windows];
+    let mut series = Vec::new();
+    if !used.is_empty() {
+        series.push(with_error_bars(
+            "windows of injected volume (95 %), fitted",
+            &used,
+            Mark::Points,
+        ));
+    }
+    if !unused.is_empty() {
+        series.push(with_error_bars(
+            "windows not fitted: late or few decided particles (biased)",
+            &unused,
+            Mark::Points,
+        ));
+    }
     if let Some(fits) = f.lambda.lambda_of_sigma.fits.value() {
-        let smax = used.iter().map(|w| w.sigma).fold(0.0, f64::max) * 1.1;
+        let smax = table.iter().map(|w| w.sigma).fold(0.0, f64::max) * 1.1;
         let line = |g: &dyn Fn(f64) -> f64| -> Vec<(f64, f64)> {
             (0..=40)
                 .map(|i| {
@@ -212,8 +233,8 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
     }
     add(
         "lambda_of_sigma",
-        if used.is_empty() {
-            Err("no window of injected volume has enough decided particles".into())
+        if used.is_empty() && unused.is_empty() {
+            Err("no window of injected volume has a decided particle".into())
         } else {
             Ok(chart(
                 &format!("{}: λ(σ)", sample.name),

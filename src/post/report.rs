@@ -115,7 +115,7 @@ pub fn report_markdown(
     let _ = writeln!(w, "| rates, dσ/dt = λ u c | {} |\n", est(&l.rate_per_m));
     let _ = writeln!(
         w,
-        "Effluent and profile estimates use {}; {} of them still in flight are left out.\n",
+        "Cohort of the effluent and profile estimates: {}. Of that cohort, {} particles still in flight are left out.\n",
         l.cohort, l.cohort_in_flight
     );
     let _ = writeln!(w, "### λ(σ) over windows of injected volume\n");
@@ -124,7 +124,11 @@ pub fn report_markdown(
     for win in &l.lambda_of_sigma.table {
         let lam = match (win.lambda_per_m, win.low, win.high) {
             (Some(v), Some(lo), Some(hi)) => format!("{v:.0} ({lo:.0} – {hi:.0})"),
-            _ => format!("— ({})", win.note.as_deref().unwrap_or("not used")),
+            _ => "—".into(),
+        };
+        let lam = match &win.note {
+            Some(note) if !win.used => format!("{lam}, not fitted: {note}"),
+            _ => lam,
         };
         let _ = writeln!(
             w,

@@ -26,10 +26,13 @@ pub struct Window {
     /// Bed retention met by the window's particles: σ(t) averaged over the window shifted by
     /// half a pore volume (the particles' mid-transit).
     pub sigma: f64,
-    /// λ, 1/m, with its 95 % interval; absent when the window was not used (see `note`).
+    /// λ, 1/m, with its 95 % interval, from the window's decided particles (absent when none
+    /// passed or none was decided).
     pub lambda_per_m: Option<f64>,
     pub low: Option<f64>,
     pub high: Option<f64>,
+    /// Whether the window enters the fits; `note` says why not.
+    pub used: bool,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
 }
@@ -84,11 +87,17 @@ pub fn lambda_windows(
                 lambda_per_m: None,
                 low: None,
                 high: None,
+                used: false,
                 note: None,
             };
+            if let Some(e) = lambda_from_effluent(exited, retained, sample.length_m) {
+                w.lambda_per_m = Some(e.value);
+                w.low = Some(e.low);
+                w.high = Some(e.high);
+            }
             if b > t_end - sample.pore_volume_time_s + 1e-9 * t_end {
                 w.note = Some(
-                    "ends less than one pore volume before the end of the record: its particles are decided only when caught early".into(),
+                    "ends less than one pore volume before the end of the record (only early fates known)".into(),
                 );
             } else if decided < MIN_DECIDED {
                 w.note = Some(format!("{decided} decided particles, fewer than {MIN_DECIDED}"));
@@ -97,10 +106,8 @@ pub fn lambda_windows(
                     "only {:.0} % of its particles have a known fate",
                     100.0 * decided_fraction
                 ));
-            } else if let Some(e) = lambda_from_effluent(exited, retained, sample.length_m) {
-                w.lambda_per_m = Some(e.value);
-                w.low = Some(e.low);
-                w.high = Some(e.high);
+            } else if w.lambda_per_m.is_some() {
+                w.used = true;
             } else {
                 w.note = Some("no particle passed: λ unbounded".into());
             }
@@ -154,6 +161,7 @@ pub struct LambdaOfSigmaFits {
 pub fn fit_windows(windows: &[Window]) -> Found<LambdaOfSigmaFits> {
     let used: Vec<(f64, f64, f64)> = windows
         .iter()
+        .filter(|w| w.used)
         .filter_map(|w| {
             let (l, lo, hi) = (w.lambda_per_m?, w.low?, w.high?);
             Some((w.sigma, l, ((hi - lo) / (2.0 * Z95)).max(1e-12)))

@@ -170,6 +170,17 @@ fn check_post_command(d: &Path, filtration: &serde_json::Value) {
     let text = std::fs::read_to_string(d.join("b/results.json")).unwrap();
     let r: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(&r["filtration"], filtration);
+    // An interrupted run has no results.json: post writes one with the same section.
+    std::fs::remove_file(d.join("b/results.json")).unwrap();
+    let (ok, log) = poretrap_parts(d, &["post", "b"]);
+    assert!(ok, "{log}");
+    let text = std::fs::read_to_string(d.join("b/results.json")).unwrap();
+    let r: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(&r["filtration"], filtration);
+    assert!(
+        r["note"].as_str().unwrap().contains("did not finish"),
+        "{r}"
+    );
     let events = std::fs::read_to_string(d.join("b/events.csv")).unwrap();
     let lines = events.lines().count();
     let cases = [

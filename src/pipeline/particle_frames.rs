@@ -1,7 +1,7 @@
 //! The particle time series for ParaView: a [`ParticleSolver`] wrapper that, after each
 //! coupling interval, writes the particles in the sample (in flight and retained) as
-//! vtk/particles/particles_NNNN.vtp and rewrites vtk/particles.pvd, so that an interrupted run
-//! leaves a readable series. The loop itself is unchanged.
+//! vtk/particles/particles_NNNN.vtp, rewrites vtk/particles.pvd and events.csv, so that an
+//! interrupted run leaves a readable series and records. The loop itself is unchanged.
 
 use super::output::write_atomic;
 use crate::coupling::{Balance, ParticleSnapshot, ParticleSolver, SolvedFlow};
@@ -21,20 +21,32 @@ pub fn mechanism_code(m: Mechanism) -> f32 {
 
 pub struct FrameWriter<'a> {
     inner: &'a mut dyn ParticleSolver,
-    /// The run's vtk/ folder.
+    /// The run folder.
+    out: PathBuf,
     vtk_dir: PathBuf,
     time: f64,
     frames: Vec<(f64, String)>,
+    /// The first write that failed (the trait's `advance` errors stop the loop; this keeps the
+    /// message for the caller).
+    error: Option<anyhow::Error>,
 }
 
 impl<'a> FrameWriter<'a> {
-    pub fn new(inner: &'a mut dyn ParticleSolver, vtk_dir: PathBuf) -> Self {
+    /// `out`: the run folder (frames go into `out`/vtk).
+    pub fn new(inner: &'a mut dyn ParticleSolver, out: PathBuf) -> Self {
         FrameWriter {
             inner,
-            vtk_dir,
+            vtk_dir: out.join("vtk"),
+            out,
             time: 0.0,
             frames: Vec::new(),
+            error: None,
         }
+    }
+
+    /// A write error seen so far.
+    pub fn error(&mut self) -> Option<anyhow::Error> {
+        self.error.take()
     }
 
     fn write_frame(&mut self, particles: &[ParticleSnapshot]) -> Result<()> {
@@ -102,7 +114,18 @@ impl ParticleSolver for FrameWriter<'_> {
         self.inner.advance(flow, walls, duration, events)?;
         self.time += duration;
         let particles = self.inner.snapshot();
-        self.write_frame(&particles)
+        let written = self.write_frame(&particles).and_then(|_| {
+            write_atomic(
+                &self.out.join("events.csv"),
+                super::particle_stage::events_csv(events).as_bytes(),
+            )
+        });
+        if let Err(e) = written {
+            let message = format!("{e:#}");
+            self.error = Some(e);
+            anyhow::bail!("{message}");
+        }
+        Ok(())
     }
     fn flow_changed(&mut self, flow: &dyn SolvedFlow, events: &mut Vec<ParticleEvent>) {
         self.inner.flow_changed(flow, events)

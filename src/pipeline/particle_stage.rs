@@ -3,7 +3,7 @@
 //! (events.csv) and the interval table, plus the particle VTK series while the loop runs.
 
 use super::flow_stage::{stokes_params, FlowOutcome};
-use super::output::write_json;
+use super::output::{write_atomic, write_json};
 use super::particle_frames::FrameWriter;
 use super::plan::{FlowPlan, ParticlePlan};
 use super::post_stage::SAMPLE_FILE;
@@ -12,7 +12,7 @@ use crate::coupling::run::{run_loop, CoupledRun, IntervalRecord, Schedule};
 use crate::coupling::FlowSolver;
 use crate::geom::Axis;
 use crate::image::voxel::PoreMask;
-use crate::native::dem::{EventKind, Mechanism};
+use crate::native::dem::{EventKind, Mechanism, ParticleEvent};
 use crate::post::sample::SampleInfo;
 use crate::progress::Stage;
 use anyhow::{bail, Result};
@@ -83,7 +83,11 @@ pub fn run_particles(
         particles.concentration,
     )?;
     let stage = Stage::start("particles");
-    let mut frames = FrameWriter::new(&mut solver, out.join("vtk"));
+    // The records are rewritten after every interval (events.csv by the frame writer after the
+    // particles advanced, the interval table here), so an interrupted run can be post-processed.
+    let mut frames = FrameWriter::new(&mut solver, out.to_path_buf());
+    let mut rows: Vec<IntervalRecord> = Vec::new();
+    let mut record_error = None;
     let run = run_loop(
         fluid,
         &schedule,
@@ -95,8 +99,19 @@ pub fn run_particles(
                 "{:.2} PV, injected {}, exited {}, retained {}",
                 r.pore_volumes, r.balance.injected, r.balance.exited, r.balance.retained
             ));
+            rows.push(r.clone());
+            if record_error.is_none() {
+                record_error = write_atomic(
+                    &out.join("tables").join("intervals.csv"),
+                    intervals_csv(&rows).as_bytes(),
+                )
+                .err();
+            }
         },
     )?;
+    if let Some(e) = frames.error().or(record_error) {
+        return Err(e.context("writing the records during the run"));
+    }
     stage.finish();
     Ok(ParticleOutcome { clean_flow, run })
 }
@@ -117,9 +132,9 @@ pub enum Fate {
 }
 
 /// Per particle id: (diameter, injection time, final fate), from the event record.
-pub fn final_fates(run: &CoupledRun) -> std::collections::BTreeMap<u64, Fate> {
+pub fn final_fates(events: &[ParticleEvent]) -> std::collections::BTreeMap<u64, Fate> {
     let mut fates = std::collections::BTreeMap::new();
-    for e in &run.events {
+    for e in events {
         let fate = match e.kind {
             EventKind::Injected | EventKind::Released => Fate::InFlight,
             EventKind::Exited => Fate::Exited {
@@ -138,14 +153,14 @@ pub fn final_fates(run: &CoupledRun) -> std::collections::BTreeMap<u64, Fate> {
 }
 
 /// events.csv: one row per injected particle.
-pub fn events_csv(run: &CoupledRun) -> String {
+pub fn events_csv(events: &[ParticleEvent]) -> String {
     let mut injected = std::collections::BTreeMap::new();
-    for e in &run.events {
+    for e in events {
         if e.kind == EventKind::Injected {
             injected.insert(e.id, (e.diameter, e.time));
         }
     }
-    let fates = final_fates(run);
+    let fates = final_fates(events);
     let mut csv = String::from("id,diameter_m,injected_s,fate,fate_s,x_m,y_m,z_m,mechanism\n");
     for (id, (d, t0)) in &injected {
         let (fate, t, p, m) = match fates.get(id) {
@@ -179,11 +194,11 @@ pub fn events_csv(run: &CoupledRun) -> String {
 }
 
 /// tables/intervals.csv.
-pub fn intervals_csv(run: &CoupledRun) -> String {
+pub fn intervals_csv(intervals: &[IntervalRecord]) -> String {
     let mut csv = String::from(
         "time_s,pore_volumes,injected,exited,retained,in_flight,permeability_m2,pressure_drop_pa,painted_voxels\n",
     );
-    for r in &run.intervals {
+    for r in intervals {
         csv.push_str(&format!(
             "{:e},{:.6},{},{},{},{},{:e},{:e},{}\n",
             r.time_s,

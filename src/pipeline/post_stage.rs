@@ -44,7 +44,14 @@ pub fn post_outputs(dir: &Path, settings: &PostSettings) -> Result<Filtration> {
         records::from_path(&dir.join(intervals_name), &shown(intervals_name), |f, s| {
             intervals_from_reader(f, s)
         })?;
-    let last = intervals.last().expect("at least one row");
+    let last = *intervals.last().expect("at least one row");
+    // An interrupted run may have stopped between rewriting events.csv and the interval table:
+    // events.csv is then one interval ahead, and is cut back to the table's last time.
+    let events = if events.len() as u64 > last.injected {
+        records::up_to(events, last.time_s)
+    } else {
+        events
+    };
     if events.len() as u64 != last.injected {
         bail!(
             "{}: {} particle rows, but the last row of {} counts {} injected: one of the two files is incomplete",

@@ -106,10 +106,13 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
                 let outcome =
                     run_particles(&space.fluid, &plan.flow, particles, axis, &plan.name, out)?;
                 timings.particles += t.elapsed().as_secs_f64();
-                write_atomic(&out.join("events.csv"), events_csv(&outcome.run).as_bytes())?;
+                write_atomic(
+                    &out.join("events.csv"),
+                    events_csv(&outcome.run.events).as_bytes(),
+                )?;
                 write_atomic(
                     &out.join("tables").join("intervals.csv"),
-                    intervals_csv(&outcome.run).as_bytes(),
+                    intervals_csv(&outcome.run.intervals).as_bytes(),
                 )?;
                 has_particles = true;
                 outcome.clean_flow

@@ -288,6 +288,23 @@ pub fn intervals_from_reader(
     Ok(out)
 }
 
+/// The record as it stood at time `t`: particles injected by then, fates decided after it in
+/// flight.
+pub fn up_to(events: Vec<EventRow>, t: f64) -> Vec<EventRow> {
+    events
+        .into_iter()
+        .filter(|e| e.injected_s <= t)
+        .map(|mut e| {
+            if let FateRecord::Exited { time, .. } | FateRecord::Retained { time, .. } = e.fate {
+                if time > t {
+                    e.fate = FateRecord::InFlight;
+                }
+            }
+            e
+        })
+        .collect()
+}
+
 /// Open `path` and parse it with `parse`, naming the file as `shown`.
 pub fn from_path<T>(
     path: &Path,
@@ -331,6 +348,15 @@ mod tests {
             }
         );
         assert_eq!(e[2].fate, FateRecord::InFlight);
+    }
+
+    #[test]
+    fn a_record_cut_back_to_a_time_keeps_what_was_known_then() {
+        let e = up_to(events(GOOD).unwrap(), 4.5e-2);
+        assert_eq!(e.len(), 3);
+        assert!(matches!(e[0].fate, FateRecord::Exited { .. }));
+        assert_eq!(e[1].fate, FateRecord::InFlight);
+        assert_eq!(up_to(events(GOOD).unwrap(), 1.5e-3).len(), 1);
     }
 
     #[test]

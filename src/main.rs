@@ -22,6 +22,10 @@ enum Command {
     Run(cli::run::Args),
     /// Recompute λ, λ(σ), β, plots, report.md and the core prediction from a run folder's records.
     Post(cli::post::Args),
+    /// Write self-contained case folders and SLURM jobs (one per variant of a --set sweep).
+    Export(cli::export::Args),
+    /// Gather the results of an exported sweep into one table (CSV + JSON).
+    Collect(cli::collect::Args),
     /// Print the physics a particle scene needs, each choice with the number behind it.
     Plan(cli::plan::Args),
     /// Validate a manifest and the image it names; print the resolved plan's summary.
@@ -43,6 +47,8 @@ fn main() -> ExitCode {
         Command::Run(a) => cli::run::run(a),
         Command::Check(a) => cli::check::run(a),
         Command::Post(a) => cli::post::run(a),
+        Command::Export(a) => cli::export::run(a),
+        Command::Collect(a) => cli::collect::run(a),
         Command::Plan(a) => cli::plan::run(a),
         Command::Inspect(a) => cli::inspect::run(a),
         Command::Generate(a) => cli::generate::run(a),

@@ -4,7 +4,7 @@
 //! interrupted run leaves a readable series and records. The loop itself is unchanged.
 
 use super::output::write_atomic;
-use crate::coupling::{Balance, ParticleSnapshot, ParticleSolver, SolvedFlow};
+use crate::coupling::{bytes, Balance, ParticleSnapshot, ParticleSolver, ParticleWork, SolvedFlow};
 use crate::native::dem::{Mechanism, ParticleEvent, WallField};
 use crate::post::vtk_polydata::{points, pvd, to_vtp_bytes, PointArray};
 use anyhow::{Context, Result};
@@ -138,5 +138,14 @@ impl ParticleSolver for FrameWriter<'_> {
     }
     fn snapshot(&self) -> Vec<ParticleSnapshot> {
         self.inner.snapshot()
+    }
+    fn work(&self) -> ParticleWork {
+        self.inner.work()
+    }
+    fn save_state(&self, out: &mut bytes::Enc) -> Result<()> {
+        self.inner.save_state(out)
+    }
+    fn restore_state(&mut self, input: &mut bytes::Dec) -> Result<()> {
+        self.inner.restore_state(input)
     }
 }

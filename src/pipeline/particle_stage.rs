@@ -2,30 +2,44 @@
 //! the records post-processing reads: sample.json (before the loop), the per-particle record
 //! (events.csv) and the interval table, plus the particle VTK series while the loop runs.
 
+use super::checkpoint::CheckpointOptions;
 use super::flow_stage::{stokes_params, FlowOutcome};
 use super::output::{write_atomic, write_json};
 use super::particle_frames::FrameWriter;
 use super::plan::{FlowPlan, ParticlePlan};
 use super::post_stage::SAMPLE_FILE;
 use crate::coupling::native::{NativeFlow, NativeParticles};
-use crate::coupling::run::{run_loop, CoupledRun, IntervalRecord, Schedule};
-use crate::coupling::FlowSolver;
+use crate::coupling::run::{run_loop_from, CoupledRun, IntervalRecord, LoopState, Schedule};
+use crate::coupling::{FlowSolver, ParticleWork};
 use crate::geom::Axis;
 use crate::image::voxel::PoreMask;
 use crate::native::dem::{EventKind, Mechanism, ParticleEvent};
 use crate::post::sample::SampleInfo;
 use crate::progress::Stage;
 use anyhow::{bail, Result};
+use serde::Serialize;
 use std::path::Path;
+
+/// results.json → filtration.work: what the particle solver spent (not in the records, so the
+/// run adds it to the post stage's filtration section).
+#[derive(Debug, Serialize)]
+pub struct WorkReport {
+    #[serde(flatten)]
+    pub work: ParticleWork,
+    pub particle_steps_per_s_per_thread: f64,
+}
 
 /// Everything the particle stage hands back to the run.
 pub struct ParticleOutcome {
     pub clean_flow: FlowOutcome,
     pub run: CoupledRun,
+    pub work: WorkReport,
 }
 
-/// Solve the clean flow, write `out`/sample.json, then run the coupling loop (writing the
-/// particle series into `out`/vtk).
+/// Solve the clean flow, write `out`/sample.json, then run the coupling loop (from its
+/// checkpoint when resuming), writing the records and the particle series into `out` as it
+/// goes. The clean flow is always solved afresh (a cold start: the same bits as the first run)
+/// since the injector and the clean-bed outputs derive from it.
 pub fn run_particles(
     fluid: &PoreMask,
     flow_plan: &FlowPlan,
@@ -33,6 +47,7 @@ pub fn run_particles(
     axis: Axis,
     name: &str,
     out: &Path,
+    checkpoints: &CheckpointOptions,
 ) -> Result<ParticleOutcome> {
     if flow_plan.solver != super::plan::FlowSolverKind::Native {
         bail!(
@@ -82,18 +97,25 @@ pub fn run_particles(
         axis,
         particles.concentration,
     )?;
+    let (state, flow) = match checkpoints.restore(axis, &mut flow_solver, &mut solver)? {
+        Some(restored) => restored,
+        None => (LoopState::start(), flow),
+    };
+    let intervals_total = (schedule.duration / schedule.interval).ceil().max(1.0) as usize;
+    let mut at_boundary = checkpoints.at_boundary(axis, intervals_total, pore_volume_time);
     let stage = Stage::start("particles");
     // The records are rewritten after every interval (events.csv by the frame writer after the
     // particles advanced, the interval table here), so an interrupted run can be post-processed.
     let mut frames = FrameWriter::new(&mut solver, out.to_path_buf());
     let mut rows: Vec<IntervalRecord> = Vec::new();
     let mut record_error = None;
-    let run = run_loop(
+    let run = run_loop_from(
         fluid,
         &schedule,
         &mut flow_solver,
         flow,
         &mut frames,
+        state,
         |r: &IntervalRecord| {
             stage.note(&format!(
                 "{:.2} PV, injected {}, exited {}, retained {}",
@@ -108,12 +130,21 @@ pub fn run_particles(
                 .err();
             }
         },
+        &mut at_boundary,
     )?;
     if let Some(e) = frames.error().or(record_error) {
         return Err(e.context("writing the records during the run"));
     }
     stage.finish();
-    Ok(ParticleOutcome { clean_flow, run })
+    let work = WorkReport {
+        work: run.particle_work,
+        particle_steps_per_s_per_thread: run.particle_work.steps_per_s_per_thread(),
+    };
+    Ok(ParticleOutcome {
+        clean_flow,
+        run,
+        work,
+    })
 }
 
 /// What finally happened to a particle.

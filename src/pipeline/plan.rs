@@ -20,6 +20,8 @@ pub struct Plan {
     pub particles: Option<ParticlePlan>,
     /// Post-processing of the records and the core-scale prediction.
     pub post: crate::post::analysis::PostSettings,
+    /// Batch-job resources (`poretrap export`).
+    pub hpc: crate::hpc::JobResources,
 }
 
 /// Particles and their coupling to the flow.

@@ -104,7 +104,12 @@ fn merge_results(dir: &Path, filtration: &Filtration) -> Result<()> {
     let Some(obj) = value.as_object_mut() else {
         bail!("{}: expected a JSON object", path.display());
     };
-    obj.insert("filtration".into(), serde_json::to_value(filtration)?);
+    let mut section = serde_json::to_value(filtration)?;
+    // The particle solver's work is not in the records: keep what the run wrote.
+    if let Some(work) = obj.get("filtration").and_then(|f| f.get("work")).cloned() {
+        section["work"] = work;
+    }
+    obj.insert("filtration".into(), section);
     write_json(&path, &value)
 }
 

@@ -1,6 +1,7 @@
 //! `poretrap run`: the whole pipeline for a plan, writing plan.yaml, results.json,
 //! provenance.json, tables/ and vtk/ into the output folder.
 
+use super::checkpoint::{sha256_hex, CheckpointOptions};
 use super::flow_stage::{solve_flow, FlowOutcome, FlowSummary, Permeability};
 use super::load::load_pore_mask;
 use super::output::{write_atomic, write_json};
@@ -25,6 +26,10 @@ pub struct RunOptions {
     pub plan_yaml: String,
     /// The command line, for provenance.
     pub command: Vec<String>,
+    /// Wall-clock seconds between checkpoints of a coupled run (0: every coupling interval).
+    pub checkpoint_every_s: f64,
+    /// Continue from `out/checkpoints/` (plan.yaml is then the one already in `out`).
+    pub resume: bool,
 }
 
 /// results.json.
@@ -70,6 +75,12 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("creating the output folder {}", out.display()))?;
     write_atomic(&out.join("plan.yaml"), options.plan_yaml.as_bytes())?;
+    let checkpoints = CheckpointOptions {
+        out: out.clone(),
+        plan_sha256: sha256_hex(options.plan_yaml.as_bytes()),
+        every_s: options.checkpoint_every_s,
+        resume: options.resume,
+    };
     let mut timings = Timings::default();
 
     let stage = Stage::start("reading the image");
@@ -84,7 +95,7 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
     let mask = loaded.mask;
 
     let mut fields = Vec::new();
-    let mut has_particles = false;
+    let mut work = None;
     let mut first_space: Option<(f64, f64, PerAxis<Option<f64>>)> = None;
     for &axis in &plan.flow.axes {
         let stage = Stage::start(&format!("pore space along {axis}"));
@@ -103,8 +114,15 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
                 field
             }
             Some(particles) => {
-                let outcome =
-                    run_particles(&space.fluid, &plan.flow, particles, axis, &plan.name, out)?;
+                let outcome = run_particles(
+                    &space.fluid,
+                    &plan.flow,
+                    particles,
+                    axis,
+                    &plan.name,
+                    out,
+                    &checkpoints,
+                )?;
                 timings.particles += t.elapsed().as_secs_f64();
                 write_atomic(
                     &out.join("events.csv"),
@@ -114,7 +132,7 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
                     &out.join("tables").join("intervals.csv"),
                     intervals_csv(&outcome.run.intervals).as_bytes(),
                 )?;
-                has_particles = true;
+                work = Some(outcome.work);
                 outcome.clean_flow
             }
         };
@@ -131,10 +149,14 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
     timings.output = t.elapsed().as_secs_f64();
     let t = Instant::now();
     // The same code as `poretrap post`: everything about the particles from the records.
-    let filtration = if has_particles {
-        Some(post_outputs(out, &plan.post).context("post-processing the run's records")?)
-    } else {
-        None
+    let filtration = match work {
+        Some(work) => {
+            let mut f =
+                post_outputs(out, &plan.post).context("post-processing the run's records")?;
+            f.work = Some(serde_json::to_value(work)?);
+            Some(f)
+        }
+        None => None,
     };
     timings.post = t.elapsed().as_secs_f64();
     let results = RunResults {
@@ -159,10 +181,13 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
         seed: plan.seed,
         host: host_name(),
         threads: rayon::current_num_threads(),
+        resumed: options.resume,
         started_unix_s,
         wall_time_s: start.elapsed().as_secs_f64(),
     };
     write_json(&out.join("provenance.json"), &provenance)?;
+    // Every result is written: a resume now has nothing left to do.
+    checkpoints.remove()?;
     Ok(results)
 }
 

@@ -80,6 +80,10 @@ pub struct Filtration {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub clogged_at_s: Option<f64>,
     pub final_k_over_k0: f64,
+    /// What the particle solver spent: not in the records, added by the run (and kept by
+    /// `poretrap post` from the results.json it updates).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub work: Option<serde_json::Value>,
 }
 
 #[derive(Clone, Debug, Default, Serialize)]
@@ -401,6 +405,7 @@ pub fn analyse(
         final_k_over_k0: last
             .map(|r| r.permeability_m2 / sample.clean_permeability_m2)
             .unwrap_or(1.0),
+        work: None,
     };
     Analysis {
         filtration,

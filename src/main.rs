@@ -20,6 +20,8 @@ struct Cli {
 enum Command {
     /// Run the pipeline of a manifest and write its results into --out.
     Run(cli::run::Args),
+    /// Recompute λ, λ(σ), β, plots, report.md and the core prediction from a run folder's records.
+    Post(cli::post::Args),
     /// Write self-contained case folders and SLURM jobs (one per variant of a --set sweep).
     Export(cli::export::Args),
     /// Gather the results of an exported sweep into one table (CSV + JSON).
@@ -44,6 +46,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(a) => cli::run::run(a),
         Command::Check(a) => cli::check::run(a),
+        Command::Post(a) => cli::post::run(a),
         Command::Export(a) => cli::export::run(a),
         Command::Collect(a) => cli::collect::run(a),
         Command::Plan(a) => cli::plan::run(a),

@@ -11,7 +11,7 @@ pub mod paint;
 pub mod run;
 
 use crate::image::voxel::PoreMask;
-use crate::native::dem::{FluidVelocity, ParticleEvent, WallField};
+use crate::native::dem::{FluidVelocity, Mechanism, ParticleEvent, WallField};
 use anyhow::Result;
 
 /// A solved flow as the particles see it.
@@ -96,4 +96,23 @@ pub trait ParticleSolver {
     fn restore_state(&mut self, _input: &mut bytes::Dec) -> Result<()> {
         anyhow::bail!("this particle solver cannot resume from checkpoints")
     }
+    /// The particles in the sample now, in flight and retained, for the VTK time series. A
+    /// solver that cannot tell returns none (the default).
+    fn snapshot(&self) -> Vec<ParticleSnapshot> {
+        Vec::new()
+    }
+}
+
+/// One particle at one instant, as the VTK time series shows it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParticleSnapshot {
+    pub id: u64,
+    /// Centre, m.
+    pub position: [f64; 3],
+    /// m/s
+    pub velocity: [f64; 3],
+    /// m
+    pub diameter: f64,
+    /// How it is held; `None` in flight.
+    pub retained: Option<Mechanism>,
 }

@@ -6,7 +6,7 @@ use super::native_state::{
     decode_field, decode_injector, decode_particles, encode_field, encode_injector,
     encode_particles,
 };
-use super::{Balance, FlowSolver, ParticleSolver, ParticleWork, SolvedFlow};
+use super::{Balance, FlowSolver, ParticleSnapshot, ParticleSolver, ParticleWork, SolvedFlow};
 use crate::image::voxel::PoreMask;
 use crate::native::dem::{
     Dem, DemParams, FluidVelocity, Injector, ParticleEvent, ParticleSet, ParticleState, WallField,
@@ -211,6 +211,21 @@ impl ParticleSolver for NativeParticles {
         (0..self.set.len())
             .filter(|&i| matches!(self.set.state[i], ParticleState::Retained { .. }))
             .map(|i| (self.set.position[i], self.set.radius[i]))
+            .collect()
+    }
+
+    fn snapshot(&self) -> Vec<ParticleSnapshot> {
+        (0..self.set.len())
+            .map(|i| ParticleSnapshot {
+                id: self.set.id[i],
+                position: self.set.position[i],
+                velocity: self.set.velocity[i],
+                diameter: 2.0 * self.set.radius[i],
+                retained: match self.set.state[i] {
+                    ParticleState::Retained { mechanism, .. } => Some(mechanism),
+                    ParticleState::Free => None,
+                },
+            })
             .collect()
     }
 

@@ -11,9 +11,11 @@ pub mod quantity;
 pub mod raw;
 pub mod raw_hpc;
 pub mod raw_particles;
+pub mod raw_post;
 pub mod validate;
 pub mod validate_hpc;
 pub mod validate_particles;
+pub mod validate_post;
 
 pub use error::ManifestError;
 pub use raw::Manifest;

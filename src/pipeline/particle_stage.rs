@@ -1,39 +1,27 @@
 //! Stage 3: particles injected into the flow and coupled to it (native flow + native DEM);
-//! the per-particle record (events.csv), the interval table, and the filtration summary.
+//! the records post-processing reads: sample.json (before the loop), the per-particle record
+//! (events.csv) and the interval table, plus the particle VTK series while the loop runs.
 
 use super::checkpoint::CheckpointOptions;
 use super::flow_stage::{stokes_params, FlowOutcome};
+use super::output::{write_atomic, write_json};
+use super::particle_frames::FrameWriter;
 use super::plan::{FlowPlan, ParticlePlan};
+use super::post_stage::SAMPLE_FILE;
 use crate::coupling::native::{NativeFlow, NativeParticles};
 use crate::coupling::run::{run_loop_from, CoupledRun, IntervalRecord, LoopState, Schedule};
-use crate::coupling::{Balance, FlowSolver, ParticleWork};
+use crate::coupling::{FlowSolver, ParticleWork};
 use crate::geom::Axis;
 use crate::image::voxel::PoreMask;
-use crate::native::dem::{EventKind, Mechanism};
-use crate::post::lambda::{lambda_from_effluent, lambda_from_profile, Estimate};
+use crate::native::dem::{EventKind, Mechanism, ParticleEvent};
+use crate::post::sample::SampleInfo;
 use crate::progress::Stage;
 use anyhow::{bail, Result};
 use serde::Serialize;
+use std::path::Path;
 
-/// results.json → filtration.
-#[derive(Debug, Serialize)]
-pub struct Filtration {
-    #[serde(flatten)]
-    pub balance: Balance,
-    pub mechanisms: Mechanisms,
-    pub lambda: LambdaEstimates,
-    pub pore_volumes_injected: f64,
-    pub flow_solves: usize,
-    /// Time at which the pore space stopped percolating, s (absent: it did not clog).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub clogged_at_s: Option<f64>,
-    /// Permeability at the end over the clean value.
-    pub final_k_over_k0: f64,
-    /// Particle steps and time the particle solver spent.
-    pub work: WorkReport,
-}
-
-/// results.json → filtration.work.
+/// results.json → filtration.work: what the particle solver spent (not in the records, so the
+/// run adds it to the post stage's filtration section).
 #[derive(Debug, Serialize)]
 pub struct WorkReport {
     #[serde(flatten)]
@@ -41,35 +29,24 @@ pub struct WorkReport {
     pub particle_steps_per_s_per_thread: f64,
 }
 
-#[derive(Debug, Default, Serialize)]
-pub struct Mechanisms {
-    pub straining: u64,
-    pub bridging: u64,
-    pub deposition: u64,
-}
-
-/// λ (1/m) from the effluent and from the retention profile, 95 % intervals.
-#[derive(Debug, Serialize)]
-pub struct LambdaEstimates {
-    pub effluent_per_m: Option<Estimate>,
-    pub profile_per_m: Option<Estimate>,
-}
-
 /// Everything the particle stage hands back to the run.
 pub struct ParticleOutcome {
     pub clean_flow: FlowOutcome,
     pub run: CoupledRun,
-    pub filtration: Filtration,
+    pub work: WorkReport,
 }
 
-/// Solve the clean flow, then run the coupling loop (from its checkpoint when resuming).
-/// The clean flow is always solved afresh (a cold start: the same bits as the first run) since
-/// the injector and the clean-bed outputs derive from it.
+/// Solve the clean flow, write `out`/sample.json, then run the coupling loop (from its
+/// checkpoint when resuming), writing the records and the particle series into `out` as it
+/// goes. The clean flow is always solved afresh (a cold start: the same bits as the first run)
+/// since the injector and the clean-bed outputs derive from it.
 pub fn run_particles(
     fluid: &PoreMask,
     flow_plan: &FlowPlan,
     particles: &ParticlePlan,
     axis: Axis,
+    name: &str,
+    out: &Path,
     checkpoints: &CheckpointOptions,
 ) -> Result<ParticleOutcome> {
     if flow_plan.solver != super::plan::FlowSolverKind::Native {
@@ -90,6 +67,22 @@ pub fn run_particles(
     let porosity = fluid.porosity();
     let pore_volume_time = porosity * length / particles.darcy_velocity;
     let duration = particles.pore_volumes * pore_volume_time;
+    let cross_section =
+        fluid.dims.iter().product::<usize>() as f64 * fluid.voxel_size.powi(3) / length;
+    let sample = SampleInfo {
+        name: name.to_string(),
+        axis,
+        length_m: length,
+        cross_section_m2: cross_section,
+        voxel_size_m: fluid.voxel_size,
+        porosity,
+        darcy_velocity_m_s: particles.darcy_velocity,
+        concentration: particles.concentration,
+        pore_volume_time_s: pore_volume_time,
+        planned_pore_volumes: particles.pore_volumes,
+        clean_permeability_m2: k0,
+    };
+    write_json(&out.join(SAMPLE_FILE), &sample)?;
     let schedule = Schedule {
         axis,
         interval: particles.interval.unwrap_or(pore_volume_time / 50.0),
@@ -111,84 +104,47 @@ pub fn run_particles(
     let intervals_total = (schedule.duration / schedule.interval).ceil().max(1.0) as usize;
     let mut at_boundary = checkpoints.at_boundary(axis, intervals_total, pore_volume_time);
     let stage = Stage::start("particles");
+    // The records are rewritten after every interval (events.csv by the frame writer after the
+    // particles advanced, the interval table here), so an interrupted run can be post-processed.
+    let mut frames = FrameWriter::new(&mut solver, out.to_path_buf());
+    let mut rows: Vec<IntervalRecord> = Vec::new();
+    let mut record_error = None;
     let run = run_loop_from(
         fluid,
         &schedule,
         &mut flow_solver,
         flow,
-        &mut solver,
+        &mut frames,
         state,
         |r: &IntervalRecord| {
             stage.note(&format!(
                 "{:.2} PV, injected {}, exited {}, retained {}",
                 r.pore_volumes, r.balance.injected, r.balance.exited, r.balance.retained
             ));
+            rows.push(r.clone());
+            if record_error.is_none() {
+                record_error = write_atomic(
+                    &out.join("tables").join("intervals.csv"),
+                    intervals_csv(&rows).as_bytes(),
+                )
+                .err();
+            }
         },
         &mut at_boundary,
     )?;
+    if let Some(e) = frames.error().or(record_error) {
+        return Err(e.context("writing the records during the run"));
+    }
     stage.finish();
-    let filtration = summarise(
-        &run,
-        solver.balance_now(),
-        length,
-        axis,
-        k0,
-        schedule.pore_volume_time,
-    );
+    let work = WorkReport {
+        work: run.particle_work,
+        particle_steps_per_s_per_thread: run.particle_work.steps_per_s_per_thread(),
+    };
     Ok(ParticleOutcome {
         clean_flow,
         run,
-        filtration,
+        work,
     })
-}
-
-fn summarise(
-    run: &CoupledRun,
-    balance: Balance,
-    length: f64,
-    axis: Axis,
-    k0: f64,
-    pv_time: f64,
-) -> Filtration {
-    let mut mechanisms = Mechanisms::default();
-    let mut positions = Vec::new();
-    let fates = final_fates(run);
-    for fate in fates.values() {
-        if let Fate::Retained {
-            mechanism,
-            position,
-            ..
-        } = fate
-        {
-            match mechanism {
-                Mechanism::Straining => mechanisms.straining += 1,
-                Mechanism::Bridging => mechanisms.bridging += 1,
-                Mechanism::Deposition => mechanisms.deposition += 1,
-            }
-            positions.push(position[axis.index()].clamp(0.0, length));
-        }
-    }
-    let exited = fates
-        .values()
-        .filter(|f| matches!(f, Fate::Exited { .. }))
-        .count();
-    let last = run.intervals.last();
-    Filtration {
-        balance,
-        mechanisms,
-        lambda: LambdaEstimates {
-            effluent_per_m: lambda_from_effluent(exited, positions.len(), length),
-            profile_per_m: lambda_from_profile(&positions, length),
-        },
-        pore_volumes_injected: last.map(|r| r.time_s / pv_time).unwrap_or(0.0),
-        flow_solves: run.flow_solves,
-        clogged_at_s: run.clogged_at,
-        final_k_over_k0: last.map(|r| r.permeability_m2 / k0).unwrap_or(1.0),
-        work: WorkReport {
-            work: run.particle_work,
-            particle_steps_per_s_per_thread: run.particle_work.steps_per_s_per_thread(),
-        },
-    }
 }
 
 /// What finally happened to a particle.
@@ -207,9 +163,9 @@ pub enum Fate {
 }
 
 /// Per particle id: (diameter, injection time, final fate), from the event record.
-pub fn final_fates(run: &CoupledRun) -> std::collections::BTreeMap<u64, Fate> {
+pub fn final_fates(events: &[ParticleEvent]) -> std::collections::BTreeMap<u64, Fate> {
     let mut fates = std::collections::BTreeMap::new();
-    for e in &run.events {
+    for e in events {
         let fate = match e.kind {
             EventKind::Injected | EventKind::Released => Fate::InFlight,
             EventKind::Exited => Fate::Exited {
@@ -228,14 +184,14 @@ pub fn final_fates(run: &CoupledRun) -> std::collections::BTreeMap<u64, Fate> {
 }
 
 /// events.csv: one row per injected particle.
-pub fn events_csv(run: &CoupledRun) -> String {
+pub fn events_csv(events: &[ParticleEvent]) -> String {
     let mut injected = std::collections::BTreeMap::new();
-    for e in &run.events {
+    for e in events {
         if e.kind == EventKind::Injected {
             injected.insert(e.id, (e.diameter, e.time));
         }
     }
-    let fates = final_fates(run);
+    let fates = final_fates(events);
     let mut csv = String::from("id,diameter_m,injected_s,fate,fate_s,x_m,y_m,z_m,mechanism\n");
     for (id, (d, t0)) in &injected {
         let (fate, t, p, m) = match fates.get(id) {
@@ -269,11 +225,11 @@ pub fn events_csv(run: &CoupledRun) -> String {
 }
 
 /// tables/intervals.csv.
-pub fn intervals_csv(run: &CoupledRun) -> String {
+pub fn intervals_csv(intervals: &[IntervalRecord]) -> String {
     let mut csv = String::from(
         "time_s,pore_volumes,injected,exited,retained,in_flight,permeability_m2,pressure_drop_pa,painted_voxels\n",
     );
-    for r in &run.intervals {
+    for r in intervals {
         csv.push_str(&format!(
             "{:e},{:.6},{},{},{},{},{:e},{:e},{}\n",
             r.time_s,

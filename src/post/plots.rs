@@ -21,6 +21,20 @@ pub struct Series {
     pub label: String,
     pub points: Vec<(f64, f64)>,
     pub mark: Mark,
+    /// Vertical error bars (low, high) of the points, one per point; empty for none.
+    pub y_range: Vec<(f64, f64)>,
+}
+
+impl Series {
+    /// A series without error bars.
+    pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>, mark: Mark) -> Self {
+        Series {
+            label: label.into(),
+            points,
+            mark,
+            y_range: Vec::new(),
+        }
+    }
 }
 
 /// A chart: title, axis labels (with units), series; y optionally logarithmic.
@@ -31,6 +45,49 @@ pub struct Chart {
     pub y_label: String,
     pub series: Vec<Series>,
     pub log_y: bool,
+    /// Where the legend box goes (put it where the data are not).
+    pub legend_at: Corner,
+}
+
+/// A corner of the plotting area.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Corner {
+    UpperLeft,
+    #[default]
+    UpperRight,
+    LowerLeft,
+    LowerRight,
+}
+
+impl Corner {
+    fn position(self) -> SeriesLabelPosition {
+        match self {
+            Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
+            Corner::UpperRight => SeriesLabelPosition::UpperRight,
+            Corner::LowerLeft => SeriesLabelPosition::LowerLeft,
+            Corner::LowerRight => SeriesLabelPosition::LowerRight,
+        }
+    }
+}
+
+/// Tick label: plain for ordinary magnitudes (up to 4 significant digits, no trailing zeros),
+/// scientific for very small or very large ones.
+pub fn tick_label(v: &f64) -> String {
+    let a = v.abs();
+    // Below 1e-14 a tick is round-off around zero (no plotted quantity is that small).
+    if a < 1e-14 {
+        return "0".into();
+    }
+    if !(1e-3..1e5).contains(&a) {
+        return format!("{v:.2e}");
+    }
+    let decimals = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -151,8 +208,12 @@ where
     let pts = || chart.series.iter().flat_map(|s| s.points.iter());
     let xr =
         range(pts().map(|p| p.0), false).ok_or_else(|| PlotError::Empty(chart.title.clone()))?;
-    let yr = range(pts().map(|p| p.1), chart.log_y)
-        .ok_or_else(|| PlotError::Empty(chart.title.clone()))?;
+    let bars = || chart.series.iter().flat_map(|s| s.y_range.iter());
+    let yr = range(
+        pts().map(|p| p.1).chain(bars().flat_map(|b| [b.0, b.1])),
+        chart.log_y,
+    )
+    .ok_or_else(|| PlotError::Empty(chart.title.clone()))?;
     root.fill(&WHITE).map_err(|e| draw_error(chart, e))?;
     let mut builder = ChartBuilder::on(root);
     builder
@@ -167,6 +228,9 @@ where
                 .x_desc(chart.x_label.as_str())
                 .y_desc(chart.y_label.as_str())
                 .label_style(("sans-serif", 14))
+                .axis_desc_style(("sans-serif", 16))
+                .x_label_formatter(&tick_label)
+                .y_label_formatter(&tick_label)
                 .draw()
                 .map_err(|e| draw_error(chart, e))?;
             for (i, s) in chart.series.iter().enumerate() {
@@ -186,7 +250,7 @@ where
                 }
                 if matches!(s.mark, Mark::Points | Mark::LineAndPoints) {
                     let series = ctx
-                        .draw_series(finite.iter().map(|&p| Circle::new(p, 3, color.filled())))
+                        .draw_series(finite.iter().map(|&p| Circle::new(p, 4, color.filled())))
                         .map_err(|e| draw_error(chart, e))?;
                     if s.mark == Mark::Points {
                         series
@@ -194,8 +258,25 @@ where
                             .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled()));
                     }
                 }
+                let bars: Vec<(f64, f64, f64, f64)> = s
+                    .points
+                    .iter()
+                    .zip(&s.y_range)
+                    .map(|(p, r)| (p.0, r.0, p.1, r.1))
+                    .filter(|b| {
+                        [b.0, b.1, b.2, b.3].iter().all(|v| v.is_finite())
+                            && (!chart.log_y || b.1 > 0.0)
+                    })
+                    .collect();
+                if !bars.is_empty() {
+                    ctx.draw_series(bars.iter().map(|&(x, lo, y, hi)| {
+                        ErrorBar::new_vertical(x, lo, y, hi, color.stroke_width(1), 8)
+                    }))
+                    .map_err(|e| draw_error(chart, e))?;
+                }
             }
             ctx.configure_series_labels()
+                .position(chart.legend_at.position())
                 .background_style(WHITE.mix(0.8))
                 .border_style(BLACK)
                 .label_font(("sans-serif", 14))
@@ -225,22 +306,28 @@ mod tests {
             x_label: "pore volumes injected".into(),
             y_label: "c_out / c_in".into(),
             series: vec![
-                Series {
-                    label: "model".into(),
-                    points: (0..50)
+                Series::new(
+                    "model",
+                    (0..50)
                         .map(|i| (i as f64 * 0.1, (-(i as f64) * 0.05).exp()))
                         .collect(),
-                    mark: Mark::Line,
-                },
+                    Mark::Line,
+                ),
                 Series {
-                    label: "simulation".into(),
-                    points: (0..10)
-                        .map(|i| (i as f64 * 0.5, 0.9 - 0.05 * i as f64))
+                    y_range: (0..10)
+                        .map(|i| (0.85 - 0.05 * i as f64, 0.95 - 0.05 * i as f64))
                         .collect(),
-                    mark: Mark::Points,
+                    ..Series::new(
+                        "simulation",
+                        (0..10)
+                            .map(|i| (i as f64 * 0.5, 0.9 - 0.05 * i as f64))
+                            .collect(),
+                        Mark::Points,
+                    )
                 },
             ],
             log_y,
+            legend_at: Corner::UpperRight,
         }
     }
 
@@ -256,6 +343,16 @@ mod tests {
             let png = render_png(&chart(log_y)).unwrap();
             assert_eq!(&png[1..4], b"PNG");
         }
+    }
+
+    #[test]
+    fn tick_labels_are_short() {
+        assert_eq!(tick_label(&0.0), "0");
+        assert_eq!(tick_label(&-6.78e-21), "0");
+        assert_eq!(tick_label(&0.25), "0.25");
+        assert_eq!(tick_label(&1000.0), "1000");
+        assert_eq!(tick_label(&0.00035), "3.50e-4");
+        assert_eq!(tick_label(&2.95e-8), "2.95e-8");
     }
 
     #[test]

@@ -4,6 +4,7 @@
 //! particles clog the rock. Written against two traits so that external solvers plug in.
 
 pub mod native;
+pub mod openfoam;
 pub mod paint;
 pub mod run;
 

@@ -6,8 +6,10 @@ use std::path::{Path, PathBuf};
 
 use crate::foam::dict;
 use crate::foam::template::{render, TemplateError, Vars, CASE_TEMPLATES};
+use crate::foam::tet_case::{self, MeshRoute, TetCaseError};
 use crate::geom::{Axis, Dims};
 use crate::image::voxel::PoreMask;
+use crate::mesh::surface::SurfaceCheck;
 use crate::mesh::voxel_hex::{self, SideCondition, VoxelMeshError};
 
 /// Where Debian's openfoam package keeps OpenFOAM's etc/ (the only variable v1912 needs).
@@ -77,6 +79,8 @@ pub struct CaseSpec {
     pub decompose: DecomposeMethod,
     /// WM_PROJECT_DIR written into Allrun as its default.
     pub wm_project_dir: PathBuf,
+    /// Voxel hex mesh (default) or gmsh tetrahedra.
+    pub mesh: MeshRoute,
 }
 
 impl Default for CaseSpec {
@@ -93,6 +97,7 @@ impl Default for CaseSpec {
             processes: 1,
             decompose: DecomposeMethod::Simple,
             wm_project_dir: PathBuf::from(DEBIAN_WM_PROJECT_DIR),
+            mesh: MeshRoute::Voxel,
         }
     }
 }
@@ -113,6 +118,8 @@ impl CaseSpec {
 pub enum CaseError {
     #[error("cannot mesh the pore space: {0}")]
     Mesh(#[from] VoxelMeshError),
+    #[error(transparent)]
+    TetMesh(#[from] TetCaseError),
     #[error(transparent)]
     Template(#[from] TemplateError),
     #[error("invalid flow case: {0}")]
@@ -136,8 +143,13 @@ pub struct FoamCase {
     /// m
     pub voxel_size: f64,
     pub spec: CaseSpec,
-    /// Voxel (linear index) of each cell of the final mesh, in cell order.
+    /// Voxel (linear index) of each cell of the final mesh, in cell order (voxel route; empty
+    /// for gmsh, whose cells are found from their centres after meshing).
     pub cells: Vec<usize>,
+    /// Fluid voxels that carry flow (both routes mesh these).
+    pub fluid_voxels: usize,
+    /// The pore surface handed to gmsh (gmsh route only).
+    pub surface: Option<SurfaceCheck>,
 }
 
 impl FoamCase {
@@ -159,9 +171,21 @@ pub fn write_case(dir: &Path, mask: &PoreMask, spec: &CaseSpec) -> Result<FoamCa
     check_case_path(dir)?;
     validate(mask, spec)?;
     let keep = voxel_hex::flowing_voxels(mask, spec.axis)?;
-    let cells = voxel_hex::cell_order(&keep);
+    let fluid_cells = voxel_hex::cell_order(&keep);
+    let fluid_voxels = fluid_cells.len();
+    let tet = match &spec.mesh {
+        MeshRoute::Voxel => None,
+        MeshRoute::Gmsh(t) => Some(tet_case::tet_inputs(mask, spec.axis, t)?),
+    };
 
-    let vars = case_vars(mask, spec, cells.len());
+    let mut vars = case_vars(mask, spec, fluid_voxels);
+    vars.set(
+        "mesh_steps",
+        match &tet {
+            None => tet_case::voxel_mesh_steps(),
+            Some(t) => tet_case::tet_mesh_steps(spec.sides, t.has_sides),
+        },
+    );
     for (rel, text) in CASE_TEMPLATES {
         if *rel == "system/decomposeParDict" && spec.processes < 2 {
             continue;
@@ -172,14 +196,24 @@ pub fn write_case(dir: &Path, mask: &PoreMask, spec: &CaseSpec) -> Result<FoamCa
     for script in ["Allrun", "Allclean"] {
         make_executable(&dir.join(script))?;
     }
-    write(
-        &dir.join("system/blockMeshDict"),
-        &voxel_hex::block_mesh_dict(mask, spec.axis, spec.sides),
-    )?;
-    write(
-        &dir.join("constant/fluidCells"),
-        &voxel_hex::fluid_cell_set(&cells, mask.dims),
-    )?;
+    let cells = match &tet {
+        None => {
+            write(
+                &dir.join("system/blockMeshDict"),
+                &voxel_hex::block_mesh_dict(mask, spec.axis, spec.sides),
+            )?;
+            write(
+                &dir.join("constant/fluidCells"),
+                &voxel_hex::fluid_cell_set(&fluid_cells, mask.dims),
+            )?;
+            fluid_cells
+        }
+        Some(t) => {
+            tet_case::write_tet_inputs(dir, &t.stl, &t.geo)
+                .map_err(|(path, source)| CaseError::Io { path, source })?;
+            Vec::new()
+        }
+    };
     write(
         &dir.join("README"),
         &format!(
@@ -193,6 +227,8 @@ pub fn write_case(dir: &Path, mask: &PoreMask, spec: &CaseSpec) -> Result<FoamCa
         voxel_size: mask.voxel_size,
         spec: spec.clone(),
         cells,
+        fluid_voxels,
+        surface: tet.map(|t| t.check),
     })
 }
 
@@ -234,8 +270,12 @@ fn case_vars(mask: &PoreMask, spec: &CaseSpec, n_cells: usize) -> Vars {
     v.set(
         "case_title",
         format!(
-            "poretrap voxel flow case: Stokes flow along {} through the pore space of a {nx} x {ny} x {nz} image \
-             (voxel {} m, {n_cells} fluid cells, {} sides), dP = {} Pa.",
+            "poretrap {} flow case: Stokes flow along {} through the pore space of a {nx} x {ny} x {nz} image \
+             (voxel {} m, {n_cells} fluid voxels, {} sides), dP = {} Pa.",
+            match spec.mesh {
+                MeshRoute::Voxel => "voxel",
+                MeshRoute::Gmsh(_) => "gmsh (tetrahedral)",
+            },
             spec.axis,
             dict::num(mask.voxel_size),
             spec.sides.patch_type(),

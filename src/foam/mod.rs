@@ -6,3 +6,5 @@ pub mod dict;
 pub mod results;
 pub mod run;
 pub mod template;
+pub mod tet_case;
+pub mod warm;

@@ -148,6 +148,63 @@ pub fn parse_vector_field(
     parse_vectors(path, body, n)
 }
 
+/// The internalField of an ASCII volScalarField file (`uniform a` needs `n_cells`).
+pub fn parse_scalar_field(
+    path: &Path,
+    text: &str,
+    n_cells: usize,
+) -> Result<Vec<f64>, ResultsError> {
+    let start = text
+        .find("internalField")
+        .ok_or_else(|| parse_err(path, "no internalField"))?;
+    let rest = text[start + "internalField".len()..].trim_start();
+    if let Some(u) = rest.strip_prefix("uniform") {
+        let v: f64 = u
+            .trim_start()
+            .split(|c: char| c == ';' || c.is_whitespace())
+            .next()
+            .and_then(|t| t.parse().ok())
+            .ok_or_else(|| parse_err(path, "bad uniform value"))?;
+        return Ok(vec![v; n_cells]);
+    }
+    let rest = rest
+        .strip_prefix("nonuniform")
+        .and_then(|r| r.trim_start().strip_prefix("List<scalar>"))
+        .ok_or_else(|| parse_err(path, "internalField is not a nonuniform List<scalar>"))?
+        .trim_start();
+    let open = rest
+        .find('(')
+        .ok_or_else(|| parse_err(path, "no '(' after List<scalar>"))?;
+    let n: usize = rest[..open]
+        .trim()
+        .parse()
+        .map_err(|_| parse_err(path, "no list size after List<scalar>"))?;
+    if n != n_cells {
+        return Err(parse_err(
+            path,
+            format!("{n} cell values, but the mesh of this case has {n_cells} cells"),
+        ));
+    }
+    let close = rest[open..]
+        .find(')')
+        .map(|c| c + open)
+        .ok_or_else(|| parse_err(path, "unclosed list"))?;
+    let values: Result<Vec<f64>, _> = rest[open + 1..close]
+        .split_whitespace()
+        .map(str::parse)
+        .collect();
+    let values = values.map_err(|_| parse_err(path, "bad number in the list"))?;
+    if values.len() != n {
+        return Err(parse_err(path, format!("{} of {n} values", values.len())));
+    }
+    Ok(values)
+}
+
+/// Read `<case>/<time>/p` (or any volScalarField) for a mesh of `n_cells` cells.
+pub fn read_scalar_field(path: &Path, n_cells: usize) -> Result<Vec<f64>, ResultsError> {
+    parse_scalar_field(path, &read(path)?, n_cells)
+}
+
 /// `n` vectors `(x y z)` from the start of `text`.
 fn parse_vectors(path: &Path, text: &str, n: usize) -> Result<Vec<Vec3>, ResultsError> {
     let mut out = Vec::with_capacity(n);
@@ -192,6 +249,35 @@ pub fn to_voxels(dims: Dims, cells: &[usize], values: &[Vec3]) -> Vec<Vec3> {
     grid
 }
 
+/// Cell values onto the voxel grid by cell centre (unstructured meshes): each voxel gets the
+/// mean of the cells whose centre (m, origin at the image corner) lies in it; voxels holding no
+/// centre get zero (grain, or pore the smoothed surface left outside the mesh).
+pub fn to_voxels_by_centre(
+    dims: Dims,
+    voxel_size: f64,
+    centres: &[Vec3],
+    values: &[Vec3],
+) -> Vec<Vec3> {
+    let mut grid = vec![[0.0; 3]; volume(dims)];
+    let mut count = vec![0u32; volume(dims)];
+    for (c, v) in centres.iter().zip(values) {
+        let ijk: [usize; 3] = std::array::from_fn(|d| {
+            ((c[d] / voxel_size).floor().max(0.0) as usize).min(dims[d] - 1)
+        });
+        let n = ijk[0] + dims[0] * (ijk[1] + dims[1] * ijk[2]);
+        for d in 0..3 {
+            grid[n][d] += v[d];
+        }
+        count[n] += 1;
+    }
+    for (g, &c) in grid.iter_mut().zip(&count) {
+        if c > 1 {
+            *g = g.map(|x| x / c as f64);
+        }
+    }
+    grid
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -213,6 +299,16 @@ mod tests {
             vec![[0.0, 0.0, 1.0]; 2]
         );
         assert!(parse_vector_field(p, multi, 4).is_err());
+        let scalars = "internalField   nonuniform List<scalar> \n3\n(\n1\n-2.5e-3\n0\n)\n;\nboundaryField { inlet { value uniform 1; } }";
+        assert_eq!(
+            parse_scalar_field(p, scalars, 3).unwrap(),
+            vec![1.0, -2.5e-3, 0.0]
+        );
+        assert_eq!(
+            parse_scalar_field(p, "internalField   uniform 0.001;", 2).unwrap(),
+            vec![0.001; 2]
+        );
+        assert!(parse_scalar_field(p, scalars, 2).is_err());
     }
 
     #[test]
@@ -226,6 +322,21 @@ mod tests {
         let grid = to_voxels([2, 2, 1], &[1, 3], &[[1.0, 0.0, 0.0], [2.0, 0.0, 0.0]]);
         assert_eq!(grid[3], [2.0, 0.0, 0.0]);
         assert_eq!(grid[0], [0.0; 3]);
+        // Two tets in voxel (1, 0, 0) of a 2 um grid, one in (0, 1, 0).
+        let grid = to_voxels_by_centre(
+            [2, 2, 1],
+            2e-6,
+            &[
+                [2.5e-6, 1e-6, 1e-6],
+                [3.9e-6, 0.1e-6, 1.9e-6],
+                [1e-6, 3e-6, 1e-6],
+            ],
+            &[[1.0, 0.0, 0.0], [3.0, 2.0, 0.0], [5.0, 0.0, 0.0]],
+        );
+        assert_eq!(
+            grid,
+            vec![[0.0; 3], [2.0, 1.0, 0.0], [5.0, 0.0, 0.0], [0.0; 3]]
+        );
         // Plane channel check of the formula: k = nu Q L / (A dp_kin).
         assert!((permeability(1e-6, 2.0, 3.0, 4.0, 5.0) - 3e-7).abs() < 1e-20);
     }

@@ -8,6 +8,7 @@ use std::time::Duration;
 
 use crate::foam::case::{FoamCase, Stagnation, DEBIAN_WM_PROJECT_DIR};
 use crate::foam::results::{self, ResultsError};
+use crate::foam::tet_case::{patch_types, MeshRoute, GEO_FILE, MSH_FILE};
 use crate::geom::Vec3;
 use crate::proc::probe::find_on_path;
 use crate::proc::supervise::{Cancel, LineAction, ProcessBuilder, ProcessError};
@@ -38,6 +39,16 @@ pub enum FoamError {
     NoMpi { where_: String },
     #[error("OpenFOAM's etc/ not found (looked for {looked}/etc/controlDict); set WM_PROJECT_DIR (Debian: {DEBIAN_WM_PROJECT_DIR})")]
     NoProjectDir { looked: String },
+    #[error("gmsh is not {where_} (flow.mesh: gmsh needs it); install Debian's gmsh package (apt-get install --no-install-recommends gmsh) or set flow.mesh: voxel")]
+    NoGmsh { where_: String },
+    #[error("step gmsh failed: gmsh could not mesh the pore surface; the case is kept in {}; the voxel route meshes any image (flow.mesh: voxel)\n{source}", case.display())]
+    Gmsh {
+        case: PathBuf,
+        #[source]
+        source: Box<ProcessError>,
+    },
+    #[error("step gmsh failed: gmsh wrote no tetrahedra for the pore surface; the case is kept in {}; the voxel route meshes any image (flow.mesh: voxel)\n--- last lines of log.gmsh ---\n{tail}", case.display())]
+    GmshNoVolume { case: PathBuf, tail: String },
     #[error("{step} failed; the case is kept in {}\n{source}", case.display())]
     Step {
         step: String,
@@ -71,6 +82,8 @@ pub struct Openfoam {
     /// Directory holding the executables (all found there).
     pub bin_dir: PathBuf,
     pub wm_project_dir: PathBuf,
+    /// gmsh on PATH, if any (only the gmsh mesh route needs it).
+    pub gmsh: Option<PathBuf>,
 }
 
 impl Openfoam {
@@ -131,6 +144,7 @@ impl Openfoam {
         Ok(Openfoam {
             bin_dir: bin_dir.unwrap_or_default(),
             wm_project_dir: wm,
+            gmsh: find_on_path("gmsh", path_var),
         })
     }
 
@@ -177,11 +191,14 @@ impl Default for RunOptions<'_> {
 }
 
 /// checkMesh's verdict and the numbers poretrap reports.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct CheckMeshSummary {
     pub cells: usize,
     pub faces: usize,
+    /// Degrees.
     pub max_non_orthogonality: f64,
+    pub max_skewness: f64,
+    pub max_aspect_ratio: f64,
     pub ok: bool,
     /// "Failed N mesh checks." when not ok.
     pub verdict: String,
@@ -210,6 +227,14 @@ pub fn parse_check_mesh(log: &str) -> CheckMeshSummary {
         } else if let Some(rest) = t.strip_prefix("Mesh non-orthogonality Max:") {
             if let Some(v) = rest.split_whitespace().next().and_then(|v| v.parse().ok()) {
                 s.max_non_orthogonality = v;
+            }
+        } else if let Some(rest) = t.strip_prefix("Max skewness =") {
+            if let Some(v) = rest.split_whitespace().next().and_then(|v| v.parse().ok()) {
+                s.max_skewness = v;
+            }
+        } else if let Some(rest) = t.strip_prefix("Max aspect ratio =") {
+            if let Some(v) = rest.split_whitespace().next().and_then(|v| v.parse().ok()) {
+                s.max_aspect_ratio = v;
             }
         } else if t == "Mesh OK." {
             s.ok = true;
@@ -270,6 +295,8 @@ pub struct FlowResult {
     pub mesh: CheckMeshSummary,
     /// Velocity at the voxel centres (cell centres), m/s, x-fastest; zero outside the fluid.
     pub velocity: Vec<Vec3>,
+    /// Kinematic pressure p/ρ at the voxel centres, m²/s² (voxel route; empty for gmsh).
+    pub pressure: Vec<f64>,
     /// Wall time of each step.
     pub timings: Vec<(String, Duration)>,
 }
@@ -298,31 +325,93 @@ pub async fn run_case(
     };
 
     clean_outputs(dir)?;
-    timings.push(
-        run(foam.step(dir, "blockMesh", "blockMesh"), "blockMesh")
-            .await
-            .map_err(|e| step_err("blockMesh", e))?,
-    );
-    // blockMesh clears constant/polyMesh (sets included), so the cellSet is copied in after it.
-    let sets = dir.join("constant/polyMesh/sets");
-    io(std::fs::create_dir_all(&sets), &sets)?;
-    io(
-        std::fs::copy(dir.join("constant/fluidCells"), sets.join("fluid")).map(|_| ()),
-        &sets.join("fluid"),
-    )?;
-    timings.push(
-        run(
-            foam.step(dir, "subsetMesh", "subsetMesh").args([
-                "fluid",
-                "-patch",
-                "grains",
-                "-overwrite",
-            ]),
-            "subsetMesh",
-        )
-        .await
-        .map_err(|e| step_err("subsetMesh", e))?,
-    );
+    match &case.spec.mesh {
+        MeshRoute::Voxel => {
+            timings.push(
+                run(foam.step(dir, "blockMesh", "blockMesh"), "blockMesh")
+                    .await
+                    .map_err(|e| step_err("blockMesh", e))?,
+            );
+            // blockMesh clears constant/polyMesh (sets included), so the cellSet is copied in
+            // after it.
+            let sets = dir.join("constant/polyMesh/sets");
+            io(std::fs::create_dir_all(&sets), &sets)?;
+            io(
+                std::fs::copy(dir.join("constant/fluidCells"), sets.join("fluid")).map(|_| ()),
+                &sets.join("fluid"),
+            )?;
+            timings.push(
+                run(
+                    foam.step(dir, "subsetMesh", "subsetMesh").args([
+                        "fluid",
+                        "-patch",
+                        "grains",
+                        "-overwrite",
+                    ]),
+                    "subsetMesh",
+                )
+                .await
+                .map_err(|e| step_err("subsetMesh", e))?,
+            );
+        }
+        MeshRoute::Gmsh(_) => {
+            let gmsh = foam.gmsh.clone().ok_or_else(|| FoamError::NoGmsh {
+                where_: "on PATH".into(),
+            })?;
+            let gmsh_step = ProcessBuilder::new(gmsh)
+                .args(["-3", "-format", "msh22", "-o", MSH_FILE, GEO_FILE])
+                .cwd(dir)
+                .log_file(dir.join("log.gmsh"));
+            let gmsh_err = |source: ProcessError| FoamError::Gmsh {
+                case: dir.to_path_buf(),
+                source: Box::new(source),
+            };
+            timings.push(run(gmsh_step, "gmsh").await.map_err(gmsh_err)?);
+            // gmsh 4.8 can exit with status 0 after "Error : ..." lines and no volume mesh.
+            let msh = dir.join(MSH_FILE);
+            let tets = count_msh22_tetrahedra(&std::fs::read_to_string(&msh).unwrap_or_default());
+            if tets == 0 {
+                return Err(FoamError::GmshNoVolume {
+                    case: dir.to_path_buf(),
+                    tail: log_tail(&dir.join("log.gmsh"), 20),
+                });
+            }
+            timings.push(
+                run(
+                    foam.step(dir, "gmshToFoam", "gmshToFoam").arg(MSH_FILE),
+                    "gmshToFoam",
+                )
+                .await
+                .map_err(|e| step_err("gmshToFoam", e))?,
+            );
+            let boundary =
+                std::fs::read_to_string(dir.join("constant/polyMesh/boundary")).unwrap_or_default();
+            for (patch, ty) in patch_types(case.spec.sides) {
+                if !boundary.contains(&format!("    {patch}\n")) {
+                    continue;
+                }
+                let step: &'static str = if patch == "grains" {
+                    "foamDictionary.grains"
+                } else {
+                    "foamDictionary.sides"
+                };
+                timings.push(
+                    run(
+                        foam.step(dir, "foamDictionary", step).args([
+                            "constant/polyMesh/boundary",
+                            "-entry",
+                            &format!("entry0/{patch}/type"),
+                            "-set",
+                            ty,
+                        ]),
+                        step,
+                    )
+                    .await
+                    .map_err(|e| step_err(step, e))?,
+                );
+            }
+        }
+    }
     reset_initial_fields(dir)?;
     timings.push(
         run(foam.step(dir, "checkMesh", "checkMesh"), "checkMesh")
@@ -331,7 +420,8 @@ pub async fn run_case(
     );
     let log = dir.join("log.checkMesh");
     let mesh = parse_check_mesh(&io(std::fs::read_to_string(&log), &log)?);
-    if !mesh.ok || mesh.cells != case.cells.len() {
+    let voxel = matches!(case.spec.mesh, MeshRoute::Voxel);
+    if !mesh.ok || (voxel && mesh.cells != case.cells.len()) {
         return Err(FoamError::BadMesh {
             case: dir.to_path_buf(),
             summary: mesh,
@@ -441,7 +531,33 @@ pub async fn run_case(
             message: "no time directory written".into(),
         })
     })?;
-    let u = results::read_vector_field(&time_dir.join("U"), case.cells.len()).map_err(res)?;
+    let mut pressure = Vec::new();
+    let velocity = if voxel {
+        let u = results::read_vector_field(&time_dir.join("U"), case.cells.len()).map_err(res)?;
+        let p = results::read_scalar_field(&time_dir.join("p"), case.cells.len()).map_err(res)?;
+        pressure = vec![0.0; crate::geom::volume(case.dims)];
+        for (&voxel, &v) in case.cells.iter().zip(&p) {
+            pressure[voxel] = v;
+        }
+        results::to_voxels(case.dims, &case.cells, &u)
+    } else {
+        // Tetrahedra: U onto the voxels by cell centre (written by writeCellCentres as C).
+        timings.push(
+            run(
+                foam.step(dir, "postProcess", "writeCellCentres").args([
+                    "-latestTime",
+                    "-func",
+                    "writeCellCentres",
+                ]),
+                "writeCellCentres",
+            )
+            .await
+            .map_err(|e| step_err("writeCellCentres", e))?,
+        );
+        let u = results::read_vector_field(&time_dir.join("U"), mesh.cells).map_err(res)?;
+        let c = results::read_vector_field(&time_dir.join("C"), mesh.cells).map_err(res)?;
+        results::to_voxels_by_centre(case.dims, case.voxel_size, &c, &u)
+    };
     let spec = &case.spec;
     Ok(FlowResult {
         flow_rate,
@@ -455,9 +571,34 @@ pub async fn run_case(
         iterations: iteration,
         stagnated: signalled,
         mesh,
-        velocity: results::to_voxels(case.dims, &case.cells, &u),
+        velocity,
+        pressure,
         timings,
     })
+}
+
+/// Tetrahedra (element type 4) in a gmsh 2.2 ASCII mesh.
+pub fn count_msh22_tetrahedra(msh: &str) -> usize {
+    let Some(start) = msh.find("$Elements") else {
+        return 0;
+    };
+    msh[start..]
+        .lines()
+        .skip(2)
+        .take_while(|l| !l.starts_with("$EndElements"))
+        .filter(|l| l.split_whitespace().nth(1) == Some("4"))
+        .count()
+}
+
+/// The last `n` lines of a log file ("(no log)" if it cannot be read).
+fn log_tail(path: &Path, n: usize) -> String {
+    match std::fs::read_to_string(path) {
+        Ok(text) => {
+            let lines: Vec<&str> = text.lines().collect();
+            lines[lines.len().saturating_sub(n)..].join("\n")
+        }
+        Err(e) => format!("(cannot read {}: {e})", path.display()),
+    }
 }
 
 /// What `Allclean` removes: results of an earlier run (time and processor folders,
@@ -531,12 +672,14 @@ mod tests {
 
     #[test]
     fn check_mesh_summary() {
-        let log = "Mesh stats\n    points:           2541\n    faces:            6720\n    internal faces:   5480\n    cells:            2000\n\nChecking geometry...\n    Mesh non-orthogonality Max: 0 average: 0\n    Non-orthogonality check OK.\n\nMesh OK.\n\nEnd\n";
+        let log = "Mesh stats\n    points:           2541\n    faces:            6720\n    internal faces:   5480\n    cells:            2000\n\nChecking geometry...\n    Max aspect ratio = 13.3191178403 OK.\n    Mesh non-orthogonality Max: 0 average: 0\n    Non-orthogonality check OK.\n    Max skewness = 0.875040846996 OK.\n\nMesh OK.\n\nEnd\n";
         let s = parse_check_mesh(log);
         assert_eq!(s.cells, 2000);
         assert_eq!(s.faces, 6720);
         assert!(s.ok);
         assert_eq!(s.max_non_orthogonality, 0.0);
+        assert_eq!(s.max_skewness, 0.875040846996);
+        assert_eq!(s.max_aspect_ratio, 13.3191178403);
         let bad = parse_check_mesh("    cells: 3\n\nFailed 1 mesh checks.\n");
         assert!(!bad.ok);
         assert_eq!(bad.verdict, "Failed 1 mesh checks.");

@@ -177,6 +177,17 @@ pub enum FlowSolverName {
     Openfoam,
 }
 
+/// How OpenFOAM's mesh of the pore space is made.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum FlowMeshName {
+    /// One hex cell per pore voxel (blockMesh + subsetMesh), the default and the reference.
+    #[default]
+    Voxel,
+    /// gmsh tetrahedra inside the smoothed marching-cubes surface of the pore space.
+    Gmsh,
+}
+
 /// Flow axis, or `all` for the three diagonal permeabilities.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema, Default)]
 #[serde(rename_all = "lowercase")]
@@ -264,6 +275,9 @@ pub struct FlowSection {
     /// Folder holding OpenFOAM's programs (default: found on PATH).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub openfoam_dir: Option<String>,
+    /// OpenFOAM's mesh: voxel (default) or gmsh.
+    #[serde(default)]
+    pub mesh: FlowMeshName,
 }
 
 fn default_processes() -> usize {
@@ -283,6 +297,7 @@ impl Default for FlowSection {
             max_iterations: default_max_iterations(),
             processes: default_processes(),
             openfoam_dir: None,
+            mesh: FlowMeshName::default(),
         }
     }
 }

@@ -6,7 +6,9 @@ use crate::geom::Axis;
 use crate::image::raw::{ByteOrder, SampleType};
 use crate::image::read::ReadOptions;
 use crate::image::segment::Segmentation;
-use crate::pipeline::plan::{FlowDrive, FlowPlan, FlowSolverKind, ImagePlan, Plan, SideCondition};
+use crate::pipeline::plan::{
+    FlowDrive, FlowMeshKind, FlowPlan, FlowSolverKind, ImagePlan, Plan, SideCondition,
+};
 use std::path::{Path, PathBuf};
 
 /// Check a manifest read from `file` and build the plan. Relative paths are taken from the
@@ -203,6 +205,9 @@ fn validate_flow(flow: &FlowSection, base: &Path) -> Result<FlowPlan, String> {
     if flow.processes == 0 {
         return Err("flow.processes: expected a positive number of MPI ranks, got 0".into());
     }
+    if flow.mesh == FlowMeshName::Gmsh && flow.solver != FlowSolverName::Openfoam {
+        return Err("flow.mesh: gmsh meshes the pore space for OpenFOAM; set flow.solver: openfoam, or remove flow.mesh (the native solver works on the voxels)".into());
+    }
     if flow.solver == FlowSolverName::Openfoam {
         if flow.sides == SidesName::Periodic {
             return Err("flow.sides: periodic sides are not available with solver openfoam (the voxel case has wall or symmetry sides); use wall or symmetry, or solver native".into());
@@ -229,5 +234,9 @@ fn validate_flow(flow: &FlowSection, base: &Path) -> Result<FlowPlan, String> {
         max_iterations: flow.max_iterations,
         processes: flow.processes,
         openfoam_dir: flow.openfoam_dir.as_deref().map(|d| resolve(base, d)),
+        mesh: match flow.mesh {
+            FlowMeshName::Voxel => FlowMeshKind::Voxel,
+            FlowMeshName::Gmsh => FlowMeshKind::Gmsh,
+        },
     })
 }

@@ -1,11 +1,13 @@
 //! Stage 2: the clean-bed flow along each requested axis, with the native Stokes solver or
 //! OpenFOAM's simpleFoam on the voxel hex mesh; both give the same [`FlowOutcome`].
 
-use super::plan::{FlowDrive, FlowPlan, FlowSolverKind, SideCondition};
+use super::plan::{FlowDrive, FlowMeshKind, FlowPlan, FlowSolverKind, SideCondition};
 use crate::foam::case::{write_case, CaseSpec};
-use crate::foam::run::{run_case, Openfoam, RunOptions};
+use crate::foam::run::{run_case, CheckMeshSummary, Openfoam, RunOptions};
+use crate::foam::tet_case::{MeshRoute, TetMesh};
 use crate::geom::{volume, Axis};
 use crate::image::voxel::PoreMask;
+use crate::mesh::surface::SurfaceCheck;
 use crate::mesh::voxel_hex;
 use crate::native::stokes::{self, Drive, FluidField, Sides, StokesParams};
 use crate::proc::supervise::Cancel;
@@ -57,8 +59,23 @@ pub struct FlowSummary {
     /// OpenFOAM only: the case folder, rerunnable by hand with its Allrun.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub case_dir: Option<String>,
+    /// OpenFOAM only: the mesh and its quality as checkMesh reports it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mesh: Option<MeshReport>,
     /// Wall time of the solve including meshing, s.
     pub time_s: f64,
+}
+
+/// OpenFOAM's mesh of the pore space.
+#[derive(Clone, Debug, Serialize)]
+pub struct MeshReport {
+    /// "voxel" or "gmsh".
+    pub route: &'static str,
+    /// checkMesh's numbers and verdict.
+    pub check_mesh: CheckMeshSummary,
+    /// gmsh route: the marching-cubes surface gmsh meshed (voxel units).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub surface: Option<SurfaceCheck>,
 }
 
 /// A solved flow, whichever solver produced it.
@@ -147,6 +164,7 @@ pub fn outcome_of_native(field: &FluidField) -> FlowOutcome {
             final_residual: Some(field.final_residual),
             bytes_per_fluid_voxel: Some(field.bytes_per_fluid_voxel),
             case_dir: None,
+            mesh: None,
             time_s: field.time_s,
         },
         dims: field.dims,
@@ -181,9 +199,16 @@ fn solve_openfoam(
         },
         processes: flow.processes,
         wm_project_dir: foam.wm_project_dir.clone(),
+        mesh: match flow.mesh {
+            FlowMeshKind::Voxel => MeshRoute::Voxel,
+            FlowMeshKind::Gmsh => MeshRoute::Gmsh(TetMesh::default()),
+        },
         ..CaseSpec::default()
     };
-    let dir = cases_dir.join(format!("openfoam_{axis}"));
+    let dir = cases_dir.join(match flow.mesh {
+        FlowMeshKind::Voxel => format!("openfoam_{axis}"),
+        FlowMeshKind::Gmsh => format!("openfoam_gmsh_{axis}"),
+    });
     let case = write_case(&dir, fluid, &spec)
         .with_context(|| format!("writing the OpenFOAM case {}", dir.display()))?;
     let stage = Stage::start(&format!("OpenFOAM simpleFoam along {axis}"));
@@ -232,12 +257,20 @@ fn solve_openfoam(
             solver: "openfoam",
             flow_rate_m3_s: result.flow_rate,
             darcy_velocity_m_s: result.flow_rate / area,
-            fluid_voxels: result.mesh.cells,
+            fluid_voxels: case.fluid_voxels,
             iterations: result.iterations as usize,
             converged: result.stagnated,
             final_residual: None,
             bytes_per_fluid_voxel: None,
             case_dir: Some(dir.display().to_string()),
+            mesh: Some(MeshReport {
+                route: match flow.mesh {
+                    FlowMeshKind::Voxel => "voxel",
+                    FlowMeshKind::Gmsh => "gmsh",
+                },
+                check_mesh: result.mesh.clone(),
+                surface: case.surface.clone(),
+            }),
             time_s: start.elapsed().as_secs_f64(),
         },
         dims: fluid.dims,

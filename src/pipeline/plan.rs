@@ -93,4 +93,15 @@ pub struct FlowPlan {
     pub processes: usize,
     /// Where OpenFOAM's programs are (None: PATH).
     pub openfoam_dir: Option<PathBuf>,
+    /// OpenFOAM's mesh of the pore space.
+    pub mesh: FlowMeshKind,
+}
+
+/// How OpenFOAM's mesh is made.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FlowMeshKind {
+    /// One hex cell per pore voxel.
+    Voxel,
+    /// gmsh tetrahedra inside the smoothed pore surface.
+    Gmsh,
 }

@@ -1,0 +1,174 @@
+//! The gmsh (tetrahedral) mesh route of a flow case: the pore surface as a multi-solid STL, the
+//! gmsh script, and the Allrun steps gmsh → gmshToFoam → patch types fixed with foamDictionary.
+//! The voxel route's steps are here too, so `case` picks one of two texts.
+
+use std::path::Path;
+
+use crate::geom::Axis;
+use crate::image::voxel::PoreMask;
+use crate::mesh::gmsh::{geo_script, GmshOptions};
+use crate::mesh::stl::write_ascii_solids;
+use crate::mesh::surface::{Surface, SurfaceCheck, SurfaceError, SurfaceOptions, SurfaceTag};
+use crate::mesh::voxel_hex::SideCondition;
+
+/// File names inside the case folder.
+pub const STL_FILE: &str = "pore.stl";
+pub const GEO_FILE: &str = "pore.geo";
+pub const MSH_FILE: &str = "pore.msh";
+
+/// How the pore space becomes an OpenFOAM mesh.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum MeshRoute {
+    /// One hex cell per pore voxel (blockMesh + subsetMesh): exact on the image, the reference.
+    #[default]
+    Voxel,
+    /// Tetrahedra from gmsh inside the smoothed marching-cubes surface of the pore space.
+    Gmsh(TetMesh),
+}
+
+/// Settings of the gmsh route.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TetMesh {
+    /// Gaussian smoothing of the pore indicator before marching cubes, voxels. Default 1 (the
+    /// only smoothing gmsh 4.8 was seen to mesh; an unsmoothed surface failed).
+    pub smoothing_sigma: f64,
+    pub gmsh: GmshOptions,
+}
+
+impl Default for TetMesh {
+    fn default() -> Self {
+        TetMesh {
+            smoothing_sigma: 1.0,
+            gmsh: GmshOptions::default(),
+        }
+    }
+}
+
+/// Why the gmsh inputs cannot be written.
+#[derive(Debug, thiserror::Error)]
+pub enum TetCaseError {
+    #[error("extracting the pore surface for gmsh: {0}")]
+    Surface(#[from] SurfaceError),
+    #[error(
+        "the pore surface is not closed ({0:?}); gmsh needs a watertight surface; use flow.mesh: voxel"
+    )]
+    NotClosed(SurfaceCheck),
+}
+
+/// The inputs of the gmsh route.
+#[derive(Clone, Debug)]
+pub struct TetInputs {
+    /// Multi-solid ASCII STL, voxel units.
+    pub stl: Vec<u8>,
+    pub geo: String,
+    pub check: SurfaceCheck,
+    /// The pore space meets a side face (there is a `sides` patch).
+    pub has_sides: bool,
+}
+
+/// The surface and script of the gmsh route.
+pub fn tet_inputs(mask: &PoreMask, axis: Axis, tet: &TetMesh) -> Result<TetInputs, TetCaseError> {
+    let surface = Surface::extract(
+        mask,
+        axis,
+        &SurfaceOptions {
+            smoothing_sigma: tet.smoothing_sigma,
+            flowing_only: true,
+        },
+    )?;
+    let check = surface.check();
+    if !check.is_closed_manifold() {
+        return Err(TetCaseError::NotClosed(check));
+    }
+    let mut stl = Vec::new();
+    // Writing into a Vec cannot fail.
+    let _ = write_ascii_solids(&mut stl, &surface, 1.0);
+    let geo = geo_script(
+        STL_FILE,
+        mask.dims,
+        axis,
+        tet.smoothing_sigma,
+        mask.voxel_size,
+        &tet.gmsh,
+    );
+    Ok(TetInputs {
+        stl,
+        geo,
+        check,
+        has_sides: surface.tags.contains(&SurfaceTag::Side),
+    })
+}
+
+/// Allrun steps 1–2 of the voxel route.
+pub fn voxel_mesh_steps() -> String {
+    "# 1. Hex mesh of the whole image box, one cell per voxel: blockMesh numbers the cells\n\
+     #    i + Nx*j + Nx*Ny*k, the image's own x-fastest order.\n\
+     blockMesh > log.blockMesh 2>&1\n\
+     \n\
+     # 2. Keep the fluid cells only. constant/fluidCells lists them (written by poretrap from the\n\
+     #    image); the faces between kept and removed cells join the wall patch \"grains\".\n\
+     mkdir -p constant/polyMesh/sets\n\
+     cp constant/fluidCells constant/polyMesh/sets/fluid\n\
+     subsetMesh fluid -patch grains -overwrite > log.subsetMesh 2>&1"
+        .to_string()
+}
+
+/// The `foamDictionary` retyping of the patches gmshToFoam writes as plain `patch`:
+/// (patch, type).
+pub fn patch_types(sides: SideCondition) -> [(&'static str, &'static str); 2] {
+    [("grains", "wall"), ("sides", sides.patch_type())]
+}
+
+/// Allrun steps 1–2 of the gmsh route; `has_sides`: the pore space meets a side face (else
+/// gmsh writes no `sides` patch to retype).
+pub fn tet_mesh_steps(sides: SideCondition, has_sides: bool) -> String {
+    let mut s = format!(
+        "# 1. Tetrahedra inside the pore surface {STL_FILE} (marching cubes, one STL solid per\n\
+         #    boundary), see {GEO_FILE}. The mesh is saved in metres, in gmsh's 2.2 format.\n\
+         gmsh -3 -format msh22 -o {MSH_FILE} {GEO_FILE} > log.gmsh 2>&1\n\
+         \n\
+         # 2. To OpenFOAM. gmshToFoam names the patches after gmsh's physical groups and makes\n\
+         #    them all of type patch: the pore walls become walls, the sides as chosen.\n\
+         gmshToFoam {MSH_FILE} > log.gmshToFoam 2>&1\n"
+    );
+    for (patch, ty) in patch_types(sides) {
+        if patch == "sides" && !has_sides {
+            continue;
+        }
+        s.push_str(&format!(
+            "foamDictionary constant/polyMesh/boundary -entry entry0/{patch}/type -set {ty} > log.foamDictionary.{patch} 2>&1\n"
+        ));
+    }
+    s.pop();
+    s
+}
+
+/// Write the gmsh inputs into the case folder.
+pub fn write_tet_inputs(
+    dir: &Path,
+    stl: &[u8],
+    geo: &str,
+) -> Result<(), (std::path::PathBuf, std::io::Error)> {
+    for (name, bytes) in [(STL_FILE, stl), (GEO_FILE, geo.as_bytes())] {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).map_err(|e| (path, e))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn allrun_steps_retype_the_patches() {
+        let s = tet_mesh_steps(SideCondition::Symmetry, true);
+        assert!(s.contains("gmsh -3 -format msh22 -o pore.msh pore.geo > log.gmsh 2>&1"));
+        assert!(s.contains(
+            "foamDictionary constant/polyMesh/boundary -entry entry0/grains/type -set wall"
+        ));
+        assert!(s.contains("entry0/sides/type -set symmetry"));
+        assert!(!s.ends_with('\n'));
+        assert!(!tet_mesh_steps(SideCondition::Wall, false).contains("entry0/sides"));
+    }
+}

@@ -1,0 +1,7 @@
+version: 1
+name: sc
+image:
+  path: sc.mhd
+flow:
+  mesh: gmsh
+

@@ -5,6 +5,8 @@
 # of $FOAM_RUNS), ratio, both k and their difference.
 # Usage: scripts/bench-flow.sh [sizes...]   (cells per SC cell; default "40"; 80 takes ~30 min
 # for simpleFoam on this 2-core machine)
+# GMSH=1 adds OpenFOAM's gmsh (tetrahedral) route on the same geometry: its time, k and its bias
+# against the voxel route (k_gmsh / k_openfoam - 1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 sizes=("${@:-40}")
@@ -27,6 +29,8 @@ run_scene() {
     printf 'version: 1\nname: %s\nimage: %s\nflow:\n  solver: %s\n  sides: %s\n' \
       "$name" "$image" "$solver" "$sides" > "$dir/$solver.yaml"
   done
+  printf 'version: 1\nname: %s\nimage: %s\nflow:\n  solver: openfoam\n  mesh: gmsh\n  sides: %s\n' \
+    "$name" "$image" "$sides" > "$dir/gmsh.yaml"
   local t_native=() t_foam=()
   for i in $(seq "$runs"); do
     local s=$(date +%s.%N)
@@ -38,18 +42,31 @@ run_scene() {
     "$bin" run "$dir/openfoam.yaml" --out "$dir/openfoam-$i" -q > /dev/null
     t_foam+=("$(python3 -c "import sys,time; print(time.time() - float(sys.argv[1]))" "$s")")
   done
-  local tn tf kn kf cells
+  local tn tf kn kf cells gmsh_cols=""
   tn=$(printf '%s\n' "${t_native[@]}" | median)
   tf=$(printf '%s\n' "${t_foam[@]}" | median)
   kn=$(field "$dir/native-1/results.json" "r['permeability']['k_m2']")
   kf=$(field "$dir/openfoam-1/results.json" "r['permeability']['k_m2']")
   cells=$(field "$dir/native-1/results.json" "r['flow'][0]['fluid_voxels']")
-  python3 -c "import sys; n,c,tn,tf,kn,kf=sys.argv[1:]; tn,tf,kn,kf=map(float,(tn,tf,kn,kf)); print(f'{n:<26} {c:>9} {tn:10.3f} {tf:12.2f} {tf/tn:8.1f} {kn:13.6e} {kf:13.6e} {100*(kn/kf-1):+8.3f}%')" \
+  if [ "${GMSH:-0}" = 1 ]; then
+    local s=$(date +%s.%N) tg kg tets
+    "$bin" run "$dir/gmsh.yaml" --out "$dir/gmsh-1" -q > /dev/null
+    tg=$(python3 -c "import sys,time; print(time.time() - float(sys.argv[1]))" "$s")
+    kg=$(field "$dir/gmsh-1/results.json" "r['permeability']['k_m2']")
+    tets=$(field "$dir/gmsh-1/results.json" "r['flow'][0]['mesh']['check_mesh']['cells']")
+    gmsh_cols=$(python3 -c "import sys; t,tg,kg,kf=sys.argv[1:]; tg,kg,kf=map(float,(tg,kg,kf)); print(f' {t:>9} {tg:10.2f} {kg:13.6e} {100*(kg/kf-1):+8.3f}%')" "$tets" "$tg" "$kg" "$kf")
+  fi
+  python3 -c "import sys; n,c,tn,tf,kn,kf=sys.argv[1:]; tn,tf,kn,kf=map(float,(tn,tf,kn,kf)); print(f'{n:<26} {c:>9} {tn:10.3f} {tf:12.2f} {tf/tn:8.1f} {kn:13.6e} {kf:13.6e} {100*(kn/kf-1):+8.3f}%', end='')" \
     "$name" "$cells" "$tn" "$tf" "$kn" "$kf"
+  echo "$gmsh_cols"
 }
 
-printf '%-26s %9s %10s %12s %8s %13s %13s %9s\n' geometry cells native_s openfoam_s ratio \
+printf '%-26s %9s %10s %12s %8s %13s %13s %9s' geometry cells native_s openfoam_s ratio \
   k_native_m2 k_openfoam_m2 diff
+if [ "${GMSH:-0}" = 1 ]; then
+  printf ' %9s %10s %13s %9s' tets gmsh_s k_gmsh_m2 gmsh_bias
+fi
+echo
 for n in "${sizes[@]}"; do
   for c in 0.216 0.125; do
     "$bin" generate sc-array --solid-fraction "$c" --cell-voxels "$n" --voxel-size "10 um" \

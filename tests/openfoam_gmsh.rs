@@ -130,11 +130,12 @@ fn gmsh_route_is_close_to_the_voxel_route_on_an_sc_cell() {
     let allrun = std::fs::read_to_string(case.dir.join("Allrun")).unwrap();
     assert!(allrun.contains("gmsh -3 -format msh22 -o pore.msh pore.geo > log.gmsh 2>&1"));
     assert!(allrun.contains("gmshToFoam pore.msh"));
+    assert_eq!(tet.gmsh_script.as_deref(), Some("pore.geo"));
 }
 
-/// The unsmoothed (binary) marching-cubes surface of an SC cell: gmsh 4.8 fails on it ("Wrong
-/// topology of boundary mesh for parametrization"). The error names the step, shows gmsh's log
-/// and suggests the voxel route; the case stays.
+/// The unsmoothed (binary) marching-cubes surface of an SC cell, fallback off: gmsh 4.8 fails on
+/// it ("Wrong topology of boundary mesh for parametrization"). The error names the step, shows
+/// gmsh's log and suggests the voxel route; the case stays.
 #[test]
 fn a_surface_gmsh_cannot_mesh_names_the_step_and_suggests_voxels() {
     let Some(foam) = tools("gmsh_failure") else {
@@ -143,6 +144,7 @@ fn a_surface_gmsh_cannot_mesh_names_the_step_and_suggests_voxels() {
     let sc = sphere_array(Lattice::SimpleCubic, 0.125, 16, 1, 10e-6).unwrap();
     let binary = TetMesh {
         smoothing_sigma: 0.0,
+        keep_surface_fallback: false,
         ..TetMesh::default()
     };
     let (case, r) = solve(

@@ -15,8 +15,8 @@ use crate::mesh::voxel_hex::{self, SideCondition, VoxelMeshError};
 /// Where Debian's openfoam package keeps OpenFOAM's etc/ (the only variable v1912 needs).
 pub const DEBIAN_WM_PROJECT_DIR: &str = "/usr/share/openfoam";
 
-/// The stop rule on the outlet flow rate Q: stop once |Q_n − Q_(n−window)| ≤ rel_tol·|Q_n|,
-/// not before `min_iterations`.
+/// The stop rule on the outlet flow rate Q: stop once |Q_n − Q_m| ≤ rel_tol·|Q_n| for every m
+/// of the last `window` iterations, not before `min_iterations`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Stagnation {
     /// Iterations compared, default 50.
@@ -183,7 +183,7 @@ pub fn write_case(dir: &Path, mask: &PoreMask, spec: &CaseSpec) -> Result<FoamCa
         "mesh_steps",
         match &tet {
             None => tet_case::voxel_mesh_steps(),
-            Some(t) => tet_case::tet_mesh_steps(spec.sides, t.has_sides),
+            Some(t) => tet_case::tet_mesh_steps(spec.sides, t.has_sides, t.geo_keep.is_some()),
         },
     );
     for (rel, text) in CASE_TEMPLATES {
@@ -209,7 +209,7 @@ pub fn write_case(dir: &Path, mask: &PoreMask, spec: &CaseSpec) -> Result<FoamCa
             fluid_cells
         }
         Some(t) => {
-            tet_case::write_tet_inputs(dir, &t.stl, &t.geo)
+            tet_case::write_tet_inputs(dir, &t.stl, &t.geo, t.geo_keep.as_deref())
                 .map_err(|(path, source)| CaseError::Io { path, source })?;
             Vec::new()
         }

@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use crate::foam::case::{FoamCase, Stagnation, DEBIAN_WM_PROJECT_DIR};
 use crate::foam::results::{self, ResultsError};
-use crate::foam::tet_case::{patch_types, MeshRoute, GEO_FILE, MSH_FILE};
+use crate::foam::tet_case::{patch_types, MeshRoute, GEO_FILE, GEO_KEEP_FILE, MSH_FILE};
 use crate::geom::Vec3;
 use crate::proc::probe::find_on_path;
 use crate::proc::supervise::{Cancel, LineAction, ProcessBuilder, ProcessError};
@@ -265,7 +265,11 @@ impl StagnationWatch {
         }
     }
 
-    /// Record the flow rate of the next iteration; true once the rule is met.
+    /// Record the flow rate of the next iteration; true once the rule is met: every flow rate
+    /// of the last `window` iterations is within `rel_tol·|Q_n|` of Q_n. Comparing Q_n with
+    /// Q_(n−window) alone is fooled by an early transient: on a 40³ Berea crop Q peaks at
+    /// iteration 14 and Q_n − Q_(n−50) changes sign between iterations 58 and 59 (+4e-3 to
+    /// −3e-3), so a slower transient can land within the tolerance there by chance.
     pub fn push(&mut self, q: f64) -> bool {
         self.history.push(q);
         let n = self.history.len();
@@ -273,7 +277,10 @@ impl StagnationWatch {
         if n < self.rule.min_iterations.max(w + 1) || !q.is_finite() || q == 0.0 {
             return false;
         }
-        (q - self.history[n - 1 - w]).abs() <= self.rule.rel_tol * q.abs()
+        let band = self.rule.rel_tol * q.abs();
+        self.history[n - 1 - w..n - 1]
+            .iter()
+            .all(|&p| (q - p).abs() <= band)
     }
 
     pub fn iterations(&self) -> usize {
@@ -297,6 +304,8 @@ pub struct FlowResult {
     pub velocity: Vec<Vec3>,
     /// Kinematic pressure p/ρ at the voxel centres, m²/s² (voxel route; empty for gmsh).
     pub pressure: Vec<f64>,
+    /// gmsh route: the script that meshed (pore.geo, or the fallback pore_keep_surface.geo).
+    pub gmsh_script: Option<String>,
     /// Wall time of each step.
     pub timings: Vec<(String, Duration)>,
 }
@@ -325,6 +334,7 @@ pub async fn run_case(
     };
 
     clean_outputs(dir)?;
+    let mut gmsh_script = None;
     match &case.spec.mesh {
         MeshRoute::Voxel => {
             timings.push(
@@ -358,23 +368,43 @@ pub async fn run_case(
             let gmsh = foam.gmsh.clone().ok_or_else(|| FoamError::NoGmsh {
                 where_: "on PATH".into(),
             })?;
-            let gmsh_step = ProcessBuilder::new(gmsh)
-                .args(["-3", "-format", "msh22", "-o", MSH_FILE, GEO_FILE])
-                .cwd(dir)
-                .log_file(dir.join("log.gmsh"));
-            let gmsh_err = |source: ProcessError| FoamError::Gmsh {
-                case: dir.to_path_buf(),
-                source: Box::new(source),
-            };
-            timings.push(run(gmsh_step, "gmsh").await.map_err(gmsh_err)?);
-            // gmsh 4.8 can exit with status 0 after "Error : ..." lines and no volume mesh.
-            let msh = dir.join(MSH_FILE);
-            let tets = count_msh22_tetrahedra(&std::fs::read_to_string(&msh).unwrap_or_default());
-            if tets == 0 {
-                return Err(FoamError::GmshNoVolume {
-                    case: dir.to_path_buf(),
-                    tail: log_tail(&dir.join("log.gmsh"), 20),
-                });
+            // pore.geo remeshes the surface; if gmsh cannot, pore_keep_surface.geo (when the case
+            // has it) meshes inside the marching-cubes triangles as they are.
+            let scripts: Vec<(&str, &'static str)> =
+                [(GEO_FILE, "gmsh"), (GEO_KEEP_FILE, "gmsh_keep_surface")]
+                    .into_iter()
+                    .filter(|(f, _)| dir.join(f).is_file())
+                    .collect();
+            for (n, &(script, step)) in scripts.iter().enumerate() {
+                let last = n + 1 == scripts.len();
+                let gmsh_step = ProcessBuilder::new(&gmsh)
+                    .args(["-3", "-format", "msh22", "-o", MSH_FILE, script])
+                    .cwd(dir)
+                    .log_file(dir.join(format!("log.{step}")));
+                match run(gmsh_step, step).await {
+                    Ok(t) => timings.push(t),
+                    Err(e) if last => {
+                        return Err(FoamError::Gmsh {
+                            case: dir.to_path_buf(),
+                            source: Box::new(e),
+                        })
+                    }
+                    Err(_) => continue,
+                }
+                // gmsh 4.8 can exit with status 0 after "Error : ..." lines and no volume mesh.
+                let msh = dir.join(MSH_FILE);
+                let tets =
+                    count_msh22_tetrahedra(&std::fs::read_to_string(&msh).unwrap_or_default());
+                if tets > 0 {
+                    gmsh_script = Some(script.to_string());
+                    break;
+                }
+                if last {
+                    return Err(FoamError::GmshNoVolume {
+                        case: dir.to_path_buf(),
+                        tail: log_tail(&dir.join(format!("log.{step}")), 20),
+                    });
+                }
             }
             timings.push(
                 run(
@@ -573,6 +603,7 @@ pub async fn run_case(
         mesh,
         velocity,
         pressure,
+        gmsh_script,
         timings,
     })
 }
@@ -695,6 +726,15 @@ mod tests {
         let qs = [1.0, 1.5, 1.8, 1.9, 1.95, 1.999, 2.0, 2.0, 2.0, 2.0];
         let first = qs.iter().position(|&q| w.push(q));
         assert_eq!(first, Some(8));
+        // A transient that crosses its start value: Q_7 = Q_3, but Q went up in between.
+        let mut w = StagnationWatch::new(Stagnation {
+            window: 4,
+            rel_tol: 1e-3,
+            min_iterations: 4,
+        });
+        let qs = [0.5, 0.8, 1.0, 1.2, 1.3, 1.25, 1.1, 1.2, 1.2, 1.2, 1.2, 1.2];
+        let first = qs.iter().position(|&q| w.push(q));
+        assert_eq!(first, Some(11));
     }
 
     #[test]

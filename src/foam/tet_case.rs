@@ -6,7 +6,7 @@ use std::path::Path;
 
 use crate::geom::Axis;
 use crate::image::voxel::PoreMask;
-use crate::mesh::gmsh::{geo_script, GmshOptions};
+use crate::mesh::gmsh::{geo_script, geo_script_keep_triangles, GmshOptions};
 use crate::mesh::stl::write_ascii_solids;
 use crate::mesh::surface::{Surface, SurfaceCheck, SurfaceError, SurfaceOptions, SurfaceTag};
 use crate::mesh::voxel_hex::SideCondition;
@@ -15,6 +15,8 @@ use crate::mesh::voxel_hex::SideCondition;
 pub const STL_FILE: &str = "pore.stl";
 pub const GEO_FILE: &str = "pore.geo";
 pub const MSH_FILE: &str = "pore.msh";
+/// The fallback script (the surface triangles kept as they are).
+pub const GEO_KEEP_FILE: &str = "pore_keep_surface.geo";
 
 /// How the pore space becomes an OpenFOAM mesh.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -33,6 +35,8 @@ pub struct TetMesh {
     /// only smoothing gmsh 4.8 was seen to mesh; an unsmoothed surface failed).
     pub smoothing_sigma: f64,
     pub gmsh: GmshOptions,
+    /// When gmsh cannot remesh the surface, mesh inside its triangles as they are (default true).
+    pub keep_surface_fallback: bool,
 }
 
 impl Default for TetMesh {
@@ -40,6 +44,7 @@ impl Default for TetMesh {
         TetMesh {
             smoothing_sigma: 1.0,
             gmsh: GmshOptions::default(),
+            keep_surface_fallback: true,
         }
     }
 }
@@ -61,6 +66,8 @@ pub struct TetInputs {
     /// Multi-solid ASCII STL, voxel units.
     pub stl: Vec<u8>,
     pub geo: String,
+    /// The fallback script, if enabled.
+    pub geo_keep: Option<String>,
     pub check: SurfaceCheck,
     /// The pore space meets a side face (there is a `sides` patch).
     pub has_sides: bool,
@@ -91,9 +98,26 @@ pub fn tet_inputs(mask: &PoreMask, axis: Axis, tet: &TetMesh) -> Result<TetInput
         mask.voxel_size,
         &tet.gmsh,
     );
+    let solids: Vec<&str> = SurfaceTag::ALL
+        .iter()
+        .filter(|t| surface.tags.contains(t))
+        .map(|t| t.name())
+        .collect();
+    let geo_keep = tet.keep_surface_fallback.then(|| {
+        geo_script_keep_triangles(
+            STL_FILE,
+            mask.dims,
+            axis,
+            tet.smoothing_sigma,
+            mask.voxel_size,
+            &solids,
+            &tet.gmsh,
+        )
+    });
     Ok(TetInputs {
         stl,
         geo,
+        geo_keep,
         check,
         has_sides: surface.tags.contains(&SurfaceTag::Side),
     })
@@ -120,12 +144,22 @@ pub fn patch_types(sides: SideCondition) -> [(&'static str, &'static str); 2] {
 }
 
 /// Allrun steps 1–2 of the gmsh route; `has_sides`: the pore space meets a side face (else
-/// gmsh writes no `sides` patch to retype).
-pub fn tet_mesh_steps(sides: SideCondition, has_sides: bool) -> String {
+/// gmsh writes no `sides` patch to retype); `fallback`: try the keep-the-triangles script when
+/// the first one fails.
+pub fn tet_mesh_steps(sides: SideCondition, has_sides: bool, fallback: bool) -> String {
+    let first = format!("gmsh -3 -format msh22 -o {MSH_FILE} {GEO_FILE} > log.gmsh 2>&1");
+    let gmsh = if fallback {
+        format!(
+            "#    If gmsh cannot reparametrise the patches, mesh inside the triangles as they are.\n\
+             {first} ||\n    gmsh -3 -format msh22 -o {MSH_FILE} {GEO_KEEP_FILE} > log.gmsh_keep_surface 2>&1"
+        )
+    } else {
+        first
+    };
     let mut s = format!(
         "# 1. Tetrahedra inside the pore surface {STL_FILE} (marching cubes, one STL solid per\n\
          #    boundary), see {GEO_FILE}. The mesh is saved in metres, in gmsh's 2.2 format.\n\
-         gmsh -3 -format msh22 -o {MSH_FILE} {GEO_FILE} > log.gmsh 2>&1\n\
+         {gmsh}\n\
          \n\
          # 2. To OpenFOAM. gmshToFoam names the patches after gmsh's physical groups and makes\n\
          #    them all of type patch: the pore walls become walls, the sides as chosen.\n\
@@ -148,8 +182,13 @@ pub fn write_tet_inputs(
     dir: &Path,
     stl: &[u8],
     geo: &str,
+    geo_keep: Option<&str>,
 ) -> Result<(), (std::path::PathBuf, std::io::Error)> {
-    for (name, bytes) in [(STL_FILE, stl), (GEO_FILE, geo.as_bytes())] {
+    let mut files = vec![(STL_FILE, stl), (GEO_FILE, geo.as_bytes())];
+    if let Some(k) = geo_keep {
+        files.push((GEO_KEEP_FILE, k.as_bytes()));
+    }
+    for (name, bytes) in files {
         let path = dir.join(name);
         std::fs::write(&path, bytes).map_err(|e| (path, e))?;
     }
@@ -162,13 +201,14 @@ mod tests {
 
     #[test]
     fn allrun_steps_retype_the_patches() {
-        let s = tet_mesh_steps(SideCondition::Symmetry, true);
+        let s = tet_mesh_steps(SideCondition::Symmetry, true, true);
         assert!(s.contains("gmsh -3 -format msh22 -o pore.msh pore.geo > log.gmsh 2>&1"));
         assert!(s.contains(
             "foamDictionary constant/polyMesh/boundary -entry entry0/grains/type -set wall"
         ));
         assert!(s.contains("entry0/sides/type -set symmetry"));
         assert!(!s.ends_with('\n'));
-        assert!(!tet_mesh_steps(SideCondition::Wall, false).contains("entry0/sides"));
+        assert!(s.contains("pore.geo > log.gmsh 2>&1 ||\n    gmsh -3 -format msh22 -o pore.msh pore_keep_surface.geo"));
+        assert!(!tet_mesh_steps(SideCondition::Wall, false, false).contains("entry0/sides"));
     }
 }

@@ -139,6 +139,49 @@ pub fn geo_script(
     s
 }
 
+/// The fallback script: tetrahedra inside the marching-cubes triangles as they are, without
+/// `ClassifySurfaces`/`CreateGeometry`. Each STL solid is one discrete surface, numbered in file
+/// order, so `solids` (the solid names in the order they were written) names the physical
+/// groups. Used when gmsh cannot parametrise the patches ("Wrong topology of boundary mesh for
+/// parametrization", seen on a 40³ Berea crop); the tetrahedra near the walls inherit the
+/// shape of the marching-cubes triangles.
+pub fn geo_script_keep_triangles(
+    stl_file: &str,
+    dims: Dims,
+    axis: Axis,
+    smoothing_sigma: f64,
+    voxel_size: f64,
+    solids: &[&str],
+    opts: &GmshOptions,
+) -> String {
+    let [nx, ny, nz] = dims;
+    let mut s = format!(
+        "// Tetrahedral mesh of the pore space of a {nx} x {ny} x {nz} voxel image, flow along {axis},\n\
+         // inside the marching-cubes surface as it is (fallback when the patches of pore.geo\n\
+         // cannot be reparametrised). Written by poretrap {};\n\
+         // run: gmsh -3 -format msh22 -o pore.msh pore_keep_surface.geo\n\
+         Mesh.ScalingFactor = {voxel_size:e}; // m per voxel (the image)\n\n\
+         // Marching cubes on the pore indicator smoothed with sigma = {smoothing_sigma} voxels.\n\
+         Merge \"{stl_file}\";\n\n\
+         // Interior element size in voxels; the surface keeps its triangles.\n\
+         Mesh.MeshSizeMax = {};\n\
+         Mesh.MeshSizeMin = {};\n\
+         Mesh.Algorithm3D = 1;\n\
+         Mesh.Optimize = 1;\n\n\
+         Surface Loop(1) = Surface{{:}};\n\
+         Volume(1) = {{1}};\n\n\
+         // One discrete surface per STL solid, numbered in the order of the file.\n",
+        env!("CARGO_PKG_VERSION"),
+        opts.max_element_size,
+        opts.min_element_size
+    );
+    for (n, name) in solids.iter().enumerate() {
+        let _ = writeln!(s, "Physical Surface(\"{name}\") = {{{}}};", n + 1);
+    }
+    s.push_str("Physical Volume(\"fluid\") = {1};\n");
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -165,5 +208,17 @@ mod tests {
         assert_eq!(g.matches("sides() += ").count(), 4);
         assert!(g.contains("// z = 30"));
         assert!(g.contains("Physical Volume(\"fluid\") = {1};"));
+        let k = geo_script_keep_triangles(
+            "pore.stl",
+            [10, 20, 30],
+            Axis::Y,
+            1.0,
+            5.345e-6,
+            &["inlet", "outlet", "grains"],
+            &GmshOptions::default(),
+        );
+        assert!(!k.contains("ClassifySurfaces") && !k.contains("CreateGeometry"));
+        assert!(k.contains("Physical Surface(\"outlet\") = {2};"));
+        assert!(k.contains("Physical Surface(\"grains\") = {3};"));
     }
 }

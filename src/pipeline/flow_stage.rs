@@ -76,6 +76,9 @@ pub struct MeshReport {
     /// gmsh route: the marching-cubes surface gmsh meshed (voxel units).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub surface: Option<SurfaceCheck>,
+    /// gmsh route: the script that meshed (pore.geo, or the fallback pore_keep_surface.geo).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gmsh_script: Option<String>,
 }
 
 /// A solved flow, whichever solver produced it.
@@ -270,6 +273,7 @@ fn solve_openfoam(
                 },
                 check_mesh: result.mesh.clone(),
                 surface: case.surface.clone(),
+                gmsh_script: result.gmsh_script.clone(),
             }),
             time_s: start.elapsed().as_secs_f64(),
         },

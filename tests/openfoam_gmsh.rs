@@ -133,8 +133,8 @@ fn gmsh_route_is_close_to_the_voxel_route_on_an_sc_cell() {
     assert_eq!(tet.gmsh_script.as_deref(), Some("pore.geo"));
 }
 
-/// The unsmoothed (binary) marching-cubes surface of an SC cell, fallback off: gmsh 4.8 fails on
-/// it ("Wrong topology of boundary mesh for parametrization"). The error names the step, shows
+/// The unsmoothed (binary) marching-cubes surface of an SC cell (fallback off, the default):
+/// gmsh 4.8 fails on it ("Wrong topology of boundary mesh for parametrization"). The error names the step, shows
 /// gmsh's log and suggests the voxel route; the case stays.
 #[test]
 fn a_surface_gmsh_cannot_mesh_names_the_step_and_suggests_voxels() {
@@ -159,7 +159,9 @@ fn a_surface_gmsh_cannot_mesh_names_the_step_and_suggests_voxels() {
     assert!(matches!(err, FoamError::Gmsh { .. }), "{msg}");
     let head = format!(
         "step gmsh failed: gmsh could not mesh the pore surface; the case is kept in {}; the \
-         voxel route meshes any image (flow.mesh: voxel)\nprocess didn't exit successfully: `",
+         voxel route meshes any image (flow.mesh: voxel)\ngmsh's errors: Wrong topology of \
+         boundary mesh for parametrization; No elements in volume 1\nprocess didn't exit \
+         successfully: `",
         case.dir.display()
     );
     assert!(msg.starts_with(&head), "{msg}");

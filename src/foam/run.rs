@@ -41,9 +41,11 @@ pub enum FoamError {
     NoProjectDir { looked: String },
     #[error("gmsh is not {where_} (flow.mesh: gmsh needs it); install Debian's gmsh package (apt-get install --no-install-recommends gmsh) or set flow.mesh: voxel")]
     NoGmsh { where_: String },
-    #[error("step gmsh failed: gmsh could not mesh the pore surface; the case is kept in {}; the voxel route meshes any image (flow.mesh: voxel)\n{source}", case.display())]
+    #[error("step gmsh failed: gmsh could not mesh the pore surface; the case is kept in {}; the voxel route meshes any image (flow.mesh: voxel)\ngmsh's errors: {errors}\n{source}", case.display())]
     Gmsh {
         case: PathBuf,
+        /// gmsh's own "Error : ..." lines from its log (the summary boilerplate left out).
+        errors: String,
         #[source]
         source: Box<ProcessError>,
     },
@@ -390,6 +392,7 @@ pub async fn run_case(
                     Err(e) if last => {
                         return Err(FoamError::Gmsh {
                             case: dir.to_path_buf(),
+                            errors: gmsh_errors(&dir.join(format!("log.{step}"))),
                             source: Box::new(e),
                         })
                     }
@@ -628,6 +631,34 @@ pub fn count_msh22_tetrahedra(msh: &str) -> usize {
         .count()
 }
 
+/// gmsh's distinct "Error : ..." messages in its log, joined by "; ", without the closing
+/// summary ("Mesh generation error summary", counts, rules).
+fn gmsh_errors(log: &Path) -> String {
+    let text = std::fs::read_to_string(log).unwrap_or_default();
+    let mut seen: Vec<String> = Vec::new();
+    for line in text.lines() {
+        let Some(msg) = line.strip_prefix("Error") else {
+            continue;
+        };
+        let msg = msg.trim_start().trim_start_matches(':').trim();
+        let boilerplate = msg.starts_with("---")
+            || msg.starts_with("Mesh generation error summary")
+            || msg.starts_with("Check the full log")
+            || msg
+                .split_whitespace()
+                .next()
+                .is_some_and(|w| w.parse::<u64>().is_ok());
+        if !msg.is_empty() && !boilerplate && !seen.iter().any(|s| s == msg) {
+            seen.push(msg.to_string());
+        }
+    }
+    if seen.is_empty() {
+        "(none in the log)".to_string()
+    } else {
+        seen.join("; ")
+    }
+}
+
 /// The last `n` lines of a log file ("(no log)" if it cannot be read).
 fn log_tail(path: &Path, n: usize) -> String {
     match std::fs::read_to_string(path) {
@@ -742,6 +773,25 @@ mod tests {
         let qs = [0.5, 0.8, 1.0, 1.2, 1.3, 1.25, 1.1, 1.2, 1.2, 1.2, 1.2, 1.2];
         let first = qs.iter().position(|&q| w.push(q));
         assert_eq!(first, Some(11));
+    }
+
+    #[test]
+    fn gmsh_errors_leave_out_the_summary() {
+        let dir = tempfile::tempdir().unwrap();
+        let log = dir.path().join("log.gmsh");
+        std::fs::write(
+            &log,
+            "Info    : Meshing 2D...\nError   : Wrong topology of boundary mesh for parametrization\n\
+             Error   : Wrong topology of boundary mesh for parametrization\nWarning : No tetrahedra in region 1\n\
+             Error   : No elements in volume 1 \nError   : ------------------------------\n\
+             Error   : Mesh generation error summary\nError   :     1 warning\nError   :     1 error\n\
+             Error   : Check the full log for details\n",
+        )
+        .unwrap();
+        assert_eq!(
+            gmsh_errors(&log),
+            "Wrong topology of boundary mesh for parametrization; No elements in volume 1"
+        );
     }
 
     #[test]

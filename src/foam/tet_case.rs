@@ -35,7 +35,10 @@ pub struct TetMesh {
     /// only smoothing gmsh 4.8 was seen to mesh; an unsmoothed surface failed).
     pub smoothing_sigma: f64,
     pub gmsh: GmshOptions,
-    /// When gmsh cannot remesh the surface, mesh inside its triangles as they are (default true).
+    /// When gmsh cannot remesh the surface, mesh inside its triangles as they are. Default
+    /// false: on the one image where it was needed (Berea 40³) the result meshed but simpleFoam
+    /// diverged on it (max non-orthogonality 88°), also with limited non-orthogonal correction,
+    /// so the default is the clear gmsh error that points to the voxel route.
     pub keep_surface_fallback: bool,
 }
 
@@ -44,7 +47,7 @@ impl Default for TetMesh {
         TetMesh {
             smoothing_sigma: 1.0,
             gmsh: GmshOptions::default(),
-            keep_surface_fallback: true,
+            keep_surface_fallback: false,
         }
     }
 }

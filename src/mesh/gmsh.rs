@@ -143,8 +143,9 @@ pub fn geo_script(
 /// `ClassifySurfaces`/`CreateGeometry`. Each STL solid is one discrete surface, numbered in file
 /// order, so `solids` (the solid names in the order they were written) names the physical
 /// groups. Used when gmsh cannot parametrise the patches ("Wrong topology of boundary mesh for
-/// parametrization", seen on a 40³ Berea crop); the tetrahedra near the walls inherit the
-/// shape of the marching-cubes triangles.
+/// parametrization", seen on a 40³ Berea crop), when asked for; the tetrahedra near the walls
+/// inherit the shape of the marching-cubes triangles (on that crop: max non-orthogonality 88°,
+/// and simpleFoam diverged).
 pub fn geo_script_keep_triangles(
     stl_file: &str,
     dims: Dims,

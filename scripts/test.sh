@@ -15,6 +15,7 @@ want cc gcc
 want_file /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf fonts-dejavu-core   # plot labels
 want simpleFoam openfoam       # external flow path (../shared/SOLVERS.md)
 want mpirun openmpi-bin        # decomposed OpenFOAM runs
+want gmsh gmsh                 # gmsh (tetrahedral) mesh route of OpenFOAM
 # A real scheduler for tests/slurm.rs (scripts/slurm-local.sh): Debian 12 splits slurm-wlm into
 # these; munge authenticates the daemons.
 want munged munge

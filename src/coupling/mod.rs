@@ -7,6 +7,7 @@ pub mod bytes;
 pub mod checkpoint;
 pub mod native;
 pub mod native_state;
+pub mod openfoam;
 pub mod paint;
 pub mod run;
 

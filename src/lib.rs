@@ -9,6 +9,7 @@ pub mod doctor;
 pub mod foam;
 pub mod geom;
 pub mod image;
+pub mod liggghts;
 pub mod manifest;
 pub mod mesh;
 pub mod native;

@@ -32,6 +32,9 @@ enum Command {
     Doctor(cli::doctor::Args),
     /// Print the JSON Schema of the manifest (for editors).
     Schema,
+    /// Internal: serve LIGGGHTS to a poretrap run over stdin/stdout (started by poretrap itself).
+    #[command(hide = true)]
+    LiggghtsWorker,
 }
 
 fn main() -> ExitCode {
@@ -44,6 +47,11 @@ fn main() -> ExitCode {
         Command::Inspect(a) => cli::inspect::run(a),
         Command::Generate(a) => cli::generate::run(a),
         Command::Doctor(a) => cli::doctor::run(a),
+        Command::LiggghtsWorker => {
+            let code = poretrap::liggghts::worker::serve();
+            poretrap::liggghts::worker::flush_c_stdio();
+            Ok(ExitCode::from(code as u8))
+        }
         Command::Schema => {
             println!("{}", poretrap::manifest::json_schema());
             Ok(ExitCode::SUCCESS)

@@ -3,6 +3,7 @@
 //! pore space as solid voxels and the flow is re-solved (warm start), which is how caught
 //! particles clog the rock. Written against two traits so that external solvers plug in.
 
+pub mod cell_flow;
 pub mod native;
 pub mod paint;
 pub mod run;

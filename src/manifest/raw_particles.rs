@@ -12,13 +12,16 @@ pub enum ParticleSolverName {
     /// The built-in DEM with exact Stokes drag (the default).
     #[default]
     Native,
+    /// LIGGGHTS 3.8.0 through libliggghts.so.3 (Debian: liggghts, libliggghts-dev), with the
+    /// drag exchanged every coupling interval; its deck stays in `cases/liggghts/`.
+    Liggghts,
 }
 
 /// The injected particles.
 #[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ParticlesSection {
-    /// native (default).
+    /// native (default) or liggghts.
     #[serde(default)]
     pub solver: ParticleSolverName,
     /// Particle diameter (the median when `diameter_sigma_ln` is set), e.g. "10 um".

@@ -1,8 +1,9 @@
 //! Checks of the `particles` and `coupling` sections, and the DEM parameters built from them.
 
+use super::raw_particles::ParticleSolverName;
 use super::raw_particles::{CouplingSection, ParticlesSection};
 use crate::native::dem::{DemParams, SizeDistribution};
-use crate::pipeline::plan::{FlowPlan, ParticlePlan};
+use crate::pipeline::plan::{FlowPlan, ParticlePlan, ParticleSolverKind};
 
 pub fn validate_particles(
     p: &ParticlesSection,
@@ -118,6 +119,10 @@ pub fn validate_particles(
     };
     dem.validate().map_err(|e| format!("particles: {e}"))?;
     Ok(ParticlePlan {
+        solver: match p.solver {
+            ParticleSolverName::Native => ParticleSolverKind::Native,
+            ParticleSolverName::Liggghts => ParticleSolverKind::Liggghts,
+        },
         dem,
         concentration: conc,
         darcy_velocity: c.darcy_velocity.si,

@@ -1,6 +1,7 @@
 //! The run pipeline: image → pore space → flow → particles → post-processing, driven by a [`Plan`].
 
 pub mod flow_stage;
+pub mod foam_flow;
 pub mod inspect;
 pub mod load;
 pub mod output;

@@ -2,17 +2,20 @@
 //! the per-particle record (events.csv), the interval table, and the filtration summary.
 
 use super::flow_stage::{stokes_params, FlowOutcome};
-use super::plan::{FlowPlan, ParticlePlan};
+use super::foam_flow::FoamFlow;
+use super::plan::{FlowPlan, FlowSolverKind, ParticlePlan, ParticleSolverKind};
 use crate::coupling::native::{NativeFlow, NativeParticles};
 use crate::coupling::run::{run_loop, CoupledRun, IntervalRecord, Schedule};
-use crate::coupling::{Balance, FlowSolver};
+use crate::coupling::{Balance, FlowSolver, ParticleSolver};
 use crate::geom::Axis;
 use crate::image::voxel::PoreMask;
+use crate::liggghts::{ExchangeStats, LiggghtsParticles, LiggghtsSetup};
 use crate::native::dem::{EventKind, Mechanism};
 use crate::post::lambda::{lambda_from_effluent, lambda_from_profile, Estimate};
 use crate::progress::Stage;
-use anyhow::{bail, Result};
+use anyhow::{Context, Result};
 use serde::Serialize;
+use std::path::Path;
 
 /// results.json → filtration.
 #[derive(Debug, Serialize)]
@@ -28,6 +31,11 @@ pub struct Filtration {
     pub clogged_at_s: Option<f64>,
     /// Permeability at the end over the clean value.
     pub final_k_over_k0: f64,
+    /// "native" or "liggghts".
+    pub particle_solver: &'static str,
+    /// LIGGGHTS runs: what the drag exchanges cost.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub exchange: Option<ExchangeStats>,
 }
 
 #[derive(Debug, Default, Serialize)]
@@ -51,26 +59,33 @@ pub struct ParticleOutcome {
     pub filtration: Filtration,
 }
 
-/// Solve the clean flow, then run the coupling loop.
+/// Solve the clean flow (native or OpenFOAM), then run the coupling loop with the native DEM
+/// or LIGGGHTS (its case in `cases_dir/liggghts`).
 pub fn run_particles(
     fluid: &PoreMask,
     flow_plan: &FlowPlan,
     particles: &ParticlePlan,
     axis: Axis,
+    cases_dir: &Path,
+    name: &str,
 ) -> Result<ParticleOutcome> {
-    if flow_plan.solver != super::plan::FlowSolverKind::Native {
-        bail!(
-            "particles: coupled runs use the native flow solver for now; set flow.solver: native"
-        );
-    }
-    let mut flow_solver = NativeFlow::new(stokes_params(flow_plan, axis), particles.darcy_velocity);
-    let stage = Stage::start(&format!("clean-bed Stokes flow along {axis}"));
+    let mut native_flow: Option<NativeFlow> = None;
+    let mut foam_flow: Option<FoamFlow> = None;
+    let flow_solver: &mut dyn FlowSolver = match flow_plan.solver {
+        FlowSolverKind::Native => native_flow.insert(NativeFlow::new(
+            stokes_params(flow_plan, axis),
+            particles.darcy_velocity,
+        )),
+        FlowSolverKind::OpenFoam => foam_flow.insert(FoamFlow::new(
+            flow_plan.clone(),
+            axis,
+            particles.darcy_velocity,
+            cases_dir.to_path_buf(),
+        )),
+    };
+    let stage = Stage::start(&format!("clean-bed flow along {axis}"));
     let flow = flow_solver.solve(fluid)?;
     stage.finish();
-    let clean_flow = flow_solver
-        .last_field()
-        .map(super::flow_stage::outcome_of_native)
-        .expect("solved");
     let k0 = flow.permeability();
     let length = fluid.dims[axis.index()] as f64 * fluid.voxel_size;
     let porosity = fluid.porosity();
@@ -83,20 +98,49 @@ pub fn run_particles(
         flow_update: particles.flow_update,
         pore_volume_time,
     };
-    let mut solver = NativeParticles::new(
-        particles.dem.clone(),
-        fluid,
-        flow.as_ref(),
-        axis,
-        particles.concentration,
-    )?;
+    let mut native: Option<NativeParticles> = None;
+    let mut external: Option<LiggghtsParticles> = None;
+    let solver: &mut dyn ParticleSolver = match particles.solver {
+        ParticleSolverKind::Native => native.insert(NativeParticles::new(
+            particles.dem.clone(),
+            fluid,
+            flow.as_ref(),
+            axis,
+            particles.concentration,
+        )?),
+        ParticleSolverKind::Liggghts => {
+            let mut closed = [true; 3];
+            closed[axis.index()] = false;
+            let setup = LiggghtsSetup {
+                name: name.to_string(),
+                worker_exe: std::env::current_exe().context(
+                    "particles: finding the poretrap executable for the LIGGGHTS worker",
+                )?,
+                case_dir: cases_dir.join("liggghts"),
+                closed,
+                grain_walls: true,
+                journal_until: schedule.interval,
+                library: None,
+            };
+            external.insert(
+                LiggghtsParticles::new(
+                    particles.dem.clone(),
+                    fluid,
+                    flow.as_ref(),
+                    Some((axis, particles.concentration)),
+                    &setup,
+                )
+                .context("particles (LIGGGHTS)")?,
+            )
+        }
+    };
     let stage = Stage::start("particles");
     let run = run_loop(
         fluid,
         &schedule,
-        &mut flow_solver,
+        flow_solver,
         flow,
-        &mut solver,
+        solver,
         |r: &IntervalRecord| {
             stage.note(&format!(
                 "{:.2} PV, injected {}, exited {}, retained {}",
@@ -105,14 +149,23 @@ pub fn run_particles(
         },
     )?;
     stage.finish();
-    let filtration = summarise(
-        &run,
-        solver.balance_now(),
-        length,
-        axis,
-        k0,
-        schedule.pore_volume_time,
-    );
+    let balance = solver.balance();
+    let exchange = match external {
+        Some(lg) => Some(lg.close().context("particles (LIGGGHTS): closing")?),
+        None => None,
+    };
+    let clean_flow = match (&native_flow, foam_flow.as_mut()) {
+        (Some(n), _) => n.last_field().map(super::flow_stage::outcome_of_native),
+        (None, Some(f)) => f.first.take(),
+        (None, None) => None,
+    }
+    .context("particles: the clean-bed flow is missing")?;
+    let mut filtration = summarise(&run, balance, length, axis, k0, schedule.pore_volume_time);
+    filtration.particle_solver = match particles.solver {
+        ParticleSolverKind::Native => "native",
+        ParticleSolverKind::Liggghts => "liggghts",
+    };
+    filtration.exchange = exchange;
     Ok(ParticleOutcome {
         clean_flow,
         run,
@@ -162,6 +215,8 @@ fn summarise(
         flow_solves: run.flow_solves,
         clogged_at_s: run.clogged_at,
         final_k_over_k0: last.map(|r| r.permeability_m2 / k0).unwrap_or(1.0),
+        particle_solver: "native",
+        exchange: None,
     }
 }
 

@@ -20,9 +20,17 @@ pub struct Plan {
     pub particles: Option<ParticlePlan>,
 }
 
+/// Which particle solver.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ParticleSolverKind {
+    Native,
+    Liggghts,
+}
+
 /// Particles and their coupling to the flow.
 #[derive(Clone, Debug)]
 pub struct ParticlePlan {
+    pub solver: ParticleSolverKind,
     /// DEM parameters (fluid properties copied from the flow plan).
     pub dem: crate::native::dem::DemParams,
     /// Injected volume concentration.

@@ -98,7 +98,14 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
                 field
             }
             Some(particles) => {
-                let outcome = run_particles(&space.fluid, &plan.flow, particles, axis)?;
+                let outcome = run_particles(
+                    &space.fluid,
+                    &plan.flow,
+                    particles,
+                    axis,
+                    &out.join("cases"),
+                    &plan.name,
+                )?;
                 timings.particles += t.elapsed().as_secs_f64();
                 write_atomic(&out.join("events.csv"), events_csv(&outcome.run).as_bytes())?;
                 write_atomic(

@@ -21,7 +21,7 @@
 //! - **Deposition**: anything else — resting on one grain surface (or on deposits) without being
 //!   wedged.
 
-use super::params::CaptureParams;
+use super::params::{CaptureParams, DemParams};
 use super::state::Mechanism;
 use super::walls::WallField;
 use std::sync::OnceLock;
@@ -150,4 +150,71 @@ pub fn update_slow_timer(
     }
     *slow_time += h;
     *slow_time >= cap.hold_diameters * diameter / u_scale
+}
+
+/// One particle after a step, as the capture test sees it.
+#[derive(Clone, Copy, Debug)]
+pub struct CaptureProbe {
+    /// Centre, m.
+    pub x: [f64; 3],
+    /// Velocity, m/s.
+    pub v: [f64; 3],
+    /// Fluid velocity at the centre, m/s.
+    pub u: [f64; 3],
+    /// Radius, m.
+    pub a: f64,
+    /// In contact with a wall or another particle during the step.
+    pub touching: bool,
+    /// Length of the step, s.
+    pub h: f64,
+}
+
+/// The capture test after a step, shared by the native DEM and the LIGGGHTS path: advances the
+/// slow timer and, once it runs out, classifies the mechanism from the wall probes, the contacts
+/// with `slow_partners` (centres and radii of retained or slow particles nearby) and the
+/// downstream clearance. `None`: not (yet) retained.
+pub fn assess(
+    p: &DemParams,
+    walls: &WallField,
+    probe: &CaptureProbe,
+    slow_time: &mut f64,
+    slow_partners: impl Iterator<Item = ([f64; 3], f64)>,
+) -> Option<Mechanism> {
+    let norm = |a: [f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    if !probe.touching || !p.capture.enabled {
+        *slow_time = 0.0;
+        return None;
+    }
+    let a = probe.a;
+    let vt = norm(super::drag::settling_velocity(
+        p.density,
+        p.fluid_density,
+        p.gravity,
+        2.0 * a,
+        p.fluid_viscosity,
+    ));
+    let us = speed_scale(norm(probe.u), vt, &p.capture);
+    if !update_slow_timer(
+        slow_time,
+        probe.touching,
+        norm(probe.v),
+        us,
+        2.0 * a,
+        probe.h,
+        &p.capture,
+    ) {
+        return None;
+    }
+    let tol = p.capture.probe_tol;
+    let wall = wall_contact_normals(walls, probe.x, a, tol);
+    let mut parts = Vec::new();
+    for (y, b) in slow_partners {
+        let d = [probe.x[0] - y[0], probe.x[1] - y[1], probe.x[2] - y[2]];
+        let dist = norm(d);
+        if dist > 0.0 && dist - a - b < tol * a {
+            parts.push([d[0] / dist, d[1] / dist, d[2] / dist]);
+        }
+    }
+    let narrow = downstream_clearance(walls, probe.x, a, probe.u) < a;
+    Some(classify(&wall, &parts, narrow, p.capture.opposed_cos))
 }

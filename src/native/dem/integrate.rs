@@ -329,7 +329,8 @@ fn refresh_u(env: &Env, w: &mut Work, dist: f64) {
     }
 }
 
-/// Capture test after a step; classifies and freezes when retained. Returns true if retained.
+/// Capture test after a step (`capture::assess`, shared with the LIGGGHTS path); freezes when
+/// retained. Returns true if retained.
 fn capture_check(
     env: &Env,
     b: &Bodies,
@@ -339,45 +340,22 @@ fn capture_check(
     h: f64,
     t_local: f64,
 ) -> bool {
-    let p = env.p;
-    if !touching || !p.capture.enabled {
-        w.slow_time = 0.0;
-        return false;
-    }
-    let a = b.radius[w.i];
-    let vt = norm(drift(p, a, [0.0; 3], 1.0));
-    let us = capture::speed_scale(norm(w.u), vt, &p.capture);
-    if !capture::update_slow_timer(
-        &mut w.slow_time,
+    let probe = capture::CaptureProbe {
+        x: w.x,
+        v: w.v,
+        u: w.u,
+        a: b.radius[w.i],
         touching,
-        norm(w.v),
-        us,
-        2.0 * a,
         h,
-        &p.capture,
-    ) {
+    };
+    let partners = nbrs
+        .iter()
+        .map(|&j| j as usize)
+        .filter(|&j| b.slow[j])
+        .map(|j| (b.pos[j], b.radius[j]));
+    let Some(mech) = capture::assess(env.p, env.walls, &probe, &mut w.slow_time, partners) else {
         return false;
-    }
-    let tol = p.capture.probe_tol;
-    let walls = capture::wall_contact_normals(env.walls, w.x, a, tol);
-    let mut parts = Vec::new();
-    for &j in nbrs {
-        let j = j as usize;
-        if !b.slow[j] {
-            continue;
-        }
-        let d = [
-            w.x[0] - b.pos[j][0],
-            w.x[1] - b.pos[j][1],
-            w.x[2] - b.pos[j][2],
-        ];
-        let dist = norm(d);
-        if dist > 0.0 && dist - a - b.radius[j] < tol * a {
-            parts.push([d[0] / dist, d[1] / dist, d[2] / dist]);
-        }
-    }
-    let narrow = capture::downstream_clearance(env.walls, w.x, a, w.u) < a;
-    let mech = capture::classify(&walls, &parts, narrow, p.capture.opposed_cos);
+    };
     w.retained = Some((mech, t_local));
     w.capture_u = w.u;
     w.v = [0.0; 3];

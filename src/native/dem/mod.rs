@@ -34,11 +34,16 @@ mod stepsize;
 mod tests;
 mod walls;
 
-pub use capture::{classify, downstream_clearance, probe_directions, wall_contact_normals};
+pub use capture::{
+    assess, classify, downstream_clearance, probe_directions, wall_contact_normals, CaptureProbe,
+};
+pub use cells::CellList;
 pub use contact::{
     calibrate_gamma, contact_step, hertz_time, rayleigh_time, restitution_of, ContactLaw,
 };
-pub use drag::{faxen_factor, response_time, rotational_response_time, settling_velocity};
+pub use drag::{
+    drag_coefficient, faxen_factor, response_time, rotational_response_time, settling_velocity,
+};
 pub use error::DemError;
 pub use inject::Injector;
 pub use params::{CaptureParams, ContactModel, DemParams, Scheme, SizeDistribution};

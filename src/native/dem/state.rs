@@ -139,6 +139,41 @@ impl ParticleSet {
         self.springs.swap_remove(i);
     }
 
+    /// Removes the particles whose centre left the box [0, `extent`] (m), recording an `Exited`
+    /// event at the current time for each; those leaving through another face than the max face
+    /// of `outlet_axis` also count in `exited_other` (with `None` every face is an outlet).
+    /// Returns the ids removed. Shared by the native DEM and the LIGGGHTS path.
+    pub fn remove_outside(
+        &mut self,
+        extent: [f64; 3],
+        outlet_axis: Option<usize>,
+        events: &mut Vec<ParticleEvent>,
+    ) -> Vec<u64> {
+        let mut gone = Vec::new();
+        let mut i = 0;
+        while i < self.len() {
+            let x = self.position[i];
+            let Some(k) = (0..3).find(|&k| x[k] < 0.0 || x[k] > extent[k]) else {
+                i += 1;
+                continue;
+            };
+            if outlet_axis.is_some_and(|ax| !(ax == k && x[k] > extent[k])) {
+                self.exited_other += 1;
+            }
+            events.push(ParticleEvent {
+                id: self.id[i],
+                kind: EventKind::Exited,
+                time: self.time,
+                position: x,
+                diameter: 2.0 * self.radius[i],
+            });
+            gone.push(self.id[i]);
+            self.exited += 1;
+            self.remove(i);
+        }
+        gone
+    }
+
     pub fn is_retained(&self, i: usize) -> bool {
         matches!(self.state[i], ParticleState::Retained { .. })
     }

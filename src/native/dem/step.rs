@@ -531,31 +531,7 @@ impl Dem {
             }
         }
         set.time = t0 + h_eff;
-        let ext = walls.extent();
-        let mut i = 0;
-        while i < set.len() {
-            let x = set.position[i];
-            let out = (0..3).find(|&k| x[k] < 0.0 || x[k] > ext[k]);
-            if let Some(k) = out {
-                if self
-                    .outlet_axis
-                    .is_some_and(|ax| !(ax == k && x[k] > ext[k]))
-                {
-                    set.exited_other += 1;
-                }
-                events.push(ParticleEvent {
-                    id: set.id[i],
-                    kind: EventKind::Exited,
-                    time: set.time,
-                    position: x,
-                    diameter: 2.0 * set.radius[i],
-                });
-                set.exited += 1;
-                set.remove(i);
-            } else {
-                i += 1;
-            }
-        }
+        set.remove_outside(walls.extent(), self.outlet_axis, events);
         (h_eff, dt, moving, solo, lock)
     }
 }

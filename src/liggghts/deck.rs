@@ -1,0 +1,216 @@
+//! The LIGGGHTS case folder: `in.liggghts` (rendered from `templates/liggghts/`), the wall STL,
+//! `in.byhand` and `Allrun` for a rerun by hand. Values are written with comments saying where
+//! they came from.
+
+use super::stl::{voxel_surface_stl, SurfaceCounts};
+use crate::foam::template::{render, TemplateError, Vars};
+use crate::image::voxel::PoreMask;
+use crate::native::dem::{contact_step, DemParams};
+use std::path::{Path, PathBuf};
+
+pub const DECK: &str = include_str!("../../templates/liggghts/in.liggghts");
+pub const BYHAND: &str = include_str!("../../templates/liggghts/in.byhand");
+pub const ALLRUN: &str = include_str!("../../templates/liggghts/Allrun");
+
+/// Name of the wall mesh inside the case folder.
+pub const WALLS_STL: &str = "walls.stl";
+
+/// What the deck is built from.
+#[derive(Clone, Debug)]
+pub struct DeckSpec {
+    pub name: String,
+    pub params: DemParams,
+    /// Faces of the box that are walls, per axis (inlet/outlet axis open).
+    pub closed: [bool; 3],
+    /// Whether the solid voxels of the mask are walls (false: a box of fluid only).
+    pub grain_walls: bool,
+    /// Fastest fluid speed the particles meet, m/s (for the impact speed of the time step).
+    pub max_fluid_speed: f64,
+    /// Steps between thermo lines.
+    pub thermo_every: u64,
+    /// Steps between snapshots of the by-hand run.
+    pub dump_every: u64,
+}
+
+/// What was written.
+#[derive(Clone, Debug)]
+pub struct Deck {
+    pub dir: PathBuf,
+    /// DEM time step, s.
+    pub dt: f64,
+    /// Box margin beyond the image on every face, m.
+    pub margin: f64,
+    /// Triangles of the wall mesh (None: no grain walls).
+    pub walls: Option<SurfaceCounts>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum DeckError {
+    #[error(transparent)]
+    Template(#[from] TemplateError),
+    #[error("writing {path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("the pore space has no wall faces to mesh (all pore and no closed box faces); set grain walls off for a box of fluid")]
+    NoWalls,
+}
+
+fn e(x: f64) -> String {
+    format!("{x:e}")
+}
+
+/// Speed of the contact-time rule: twice the fastest fluid speed plus settling, at least the
+/// DEM's reference impact speed (as `Dem::macro_step` does with its fastest particle).
+pub fn impact_speed(p: &DemParams, max_fluid_speed: f64) -> f64 {
+    let (_, dmax) = p.diameter.range();
+    let vt = crate::native::dem::settling_velocity(
+        p.density,
+        p.fluid_density,
+        p.gravity,
+        dmax,
+        p.fluid_viscosity,
+    );
+    let vt = (vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2]).sqrt();
+    (2.0 * (max_fluid_speed + vt)).max(p.impact_speed)
+}
+
+fn write(path: &Path, text: &str) -> Result<(), DeckError> {
+    let tmp = path.with_extension("tmp~");
+    std::fs::write(&tmp, text)
+        .and_then(|_| std::fs::rename(&tmp, path))
+        .map_err(|source| DeckError::Io {
+            path: path.display().to_string(),
+            source,
+        })
+}
+
+/// Writes the case folder `dir` for the pore space `mask`.
+pub fn write_deck(dir: &Path, mask: &PoreMask, spec: &DeckSpec) -> Result<Deck, DeckError> {
+    std::fs::create_dir_all(dir).map_err(|source| DeckError::Io {
+        path: dir.display().to_string(),
+        source,
+    })?;
+    let p = &spec.params;
+    let (dmin, dmax) = p.diameter.range();
+    let h = mask.voxel_size;
+    let ext: [f64; 3] = std::array::from_fn(|k| mask.dims[k] as f64 * h);
+    let impact = impact_speed(p, spec.max_fluid_speed);
+    let dt = contact_step(p, 0.5 * dmin, impact);
+    let margin = 2.0 * dmax + 2.0 * h;
+    let mut v = Vars::new();
+    v.set("version", env!("CARGO_PKG_VERSION"))
+        .set("name", spec.name.clone())
+        .set(
+            "extent",
+            format!("{} x {} x {}", e(ext[0]), e(ext[1]), e(ext[2])),
+        )
+        .set(
+            "dims",
+            format!("{} x {} x {}", mask.dims[0], mask.dims[1], mask.dims[2]),
+        )
+        .set("voxel", e(h))
+        .set("margin", e(margin))
+        .set("xlo", e(-margin))
+        .set("xhi", e(ext[0] + margin))
+        .set("ylo", e(-margin))
+        .set("yhi", e(ext[1] + margin))
+        .set("zlo", e(-margin))
+        .set("zhi", e(ext[2] + margin))
+        .set("dmax", e(dmax))
+        .set("dmin", e(dmin))
+        .set("skin", e(0.5 * dmax))
+        .set("youngs", e(p.youngs_modulus))
+        .set("poisson", p.poisson.to_string())
+        .set("restitution", p.restitution.to_string())
+        .set("friction", p.friction.to_string())
+        .set("dt_fraction", p.contact_step_fraction.to_string())
+        .set("impact", e(impact))
+        .set("dt", e(dt))
+        .set("rho_p", p.density.to_string())
+        .set("rho_f", p.fluid_density.to_string())
+        .set("mu", e(p.fluid_viscosity))
+        .set("thermo_every", spec.thermo_every.to_string());
+    let g = p.gravity;
+    let gn = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+    let g_eff = gn * (1.0 - p.fluid_density / p.density);
+    v.set("g_eff", e(g_eff));
+    if gn > 0.0 {
+        let dir = format!("{} {} {}", g[0] / gn, g[1] / gn, g[2] / gn);
+        v.set("g_dir", dir.clone());
+        v.set(
+            "gravity",
+            format!(
+                "fix             gravi all gravity {} vector {dir}",
+                e(g_eff)
+            ),
+        );
+    } else {
+        v.set("g_dir", "none");
+        v.set("gravity", "# (gravity off in the manifest: no gravity fix)");
+    }
+    let mut walls = None;
+    if spec.grain_walls {
+        let (stl, counts) = voxel_surface_stl(mask, spec.closed, "pore_walls");
+        if counts.triangles == 0 {
+            return Err(DeckError::NoWalls);
+        }
+        write(&dir.join(WALLS_STL), &stl)?;
+        v.set(
+            "walls_note",
+            format!(
+                "{WALLS_STL}, the voxel boundary of the pore space ({} triangles, in voxel units,\n# scaled by the voxel size); box faces normal to {} are walls too, inlet/outlet open.",
+                counts.triangles,
+                closed_names(spec.closed)
+            ),
+        );
+        v.set(
+            "walls",
+            format!(
+                "fix             walls all mesh/surface file {WALLS_STL} type 1 scale {}\nfix             wall all wall/gran model hertz tangential history mesh n_meshes 1 meshes walls",
+                e(h)
+            ),
+        );
+        walls = Some(counts);
+    } else {
+        v.set(
+            "walls_note",
+            "none (a box of fluid: particles leave through any face)",
+        );
+        v.set("walls", "# (no walls)");
+    }
+    write(&dir.join("in.liggghts"), &render("in.liggghts", DECK, &v)?)?;
+    let mut b = Vars::new();
+    b.set("name", spec.name.clone())
+        .set("journal_intervals", "1")
+        .set("dump_every", spec.dump_every.to_string());
+    write(&dir.join("in.byhand"), &render("in.byhand", BYHAND, &b)?)?;
+    let allrun = dir.join("Allrun");
+    write(&allrun, &render("Allrun", ALLRUN, &Vars::new())?)?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let _ = std::fs::set_permissions(&allrun, std::fs::Permissions::from_mode(0o755));
+    }
+    Ok(Deck {
+        dir: dir.to_path_buf(),
+        dt,
+        margin,
+        walls,
+    })
+}
+
+fn closed_names(closed: [bool; 3]) -> String {
+    let names: Vec<&str> = ["x", "y", "z"]
+        .iter()
+        .zip(closed)
+        .filter(|(_, c)| *c)
+        .map(|(n, _)| *n)
+        .collect();
+    if names.is_empty() {
+        "no axis".into()
+    } else {
+        names.join(", ")
+    }
+}

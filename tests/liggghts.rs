@@ -1,0 +1,217 @@
+//! The LIGGGHTS particle path against the native DEM on scenes with exact answers: settling in
+//! still fluid, transport by a uniform flow, a long exchange interval; and the errors of a
+//! missing library and of LIGGGHTS failing. Runs the real LIGGGHTS (libliggghts.so.3); skips
+//! with a message when the library is absent.
+
+use poretrap::coupling::SolvedFlow;
+use poretrap::image::voxel::PoreMask;
+use poretrap::liggghts::{api, LiggghtsParticles, LiggghtsSetup};
+use poretrap::native::dem::{
+    response_time, settling_velocity, Dem, DemParams, FluidVelocity, ParticleSet, WallField,
+};
+use std::path::Path;
+
+struct Uniform([f64; 3]);
+
+impl FluidVelocity for Uniform {
+    fn velocity(&self, _: [f64; 3]) -> [f64; 3] {
+        self.0
+    }
+}
+
+impl SolvedFlow for Uniform {
+    fn permeability(&self) -> f64 {
+        1.0
+    }
+    fn pressure_drop(&self) -> f64 {
+        0.0
+    }
+}
+
+fn have_liggghts() -> bool {
+    if api::library_path().is_none() {
+        println!(
+            "skipping: {} not found (apt-get install libliggghts-dev)",
+            api::SONAME
+        );
+        return false;
+    }
+    true
+}
+
+/// A box of fluid, 20 × 20 × 40 voxels of 5 µm.
+fn fluid_box() -> PoreMask {
+    let dims = [20, 20, 40];
+    PoreMask::new(dims, 5e-6, vec![true; 20 * 20 * 40])
+}
+
+fn setup(dir: &Path) -> LiggghtsSetup {
+    LiggghtsSetup {
+        name: "test".into(),
+        worker_exe: env!("CARGO_BIN_EXE_poretrap").into(),
+        case_dir: dir.to_path_buf(),
+        closed: [false; 3],
+        grain_walls: false,
+        journal_until: 0.0,
+        library: None,
+    }
+}
+
+/// Velocity of one particle after `t` s, LIGGGHTS and native, released at rest in the middle.
+fn both(params: &DemParams, flow: &Uniform, t: f64, dir: &Path) -> ([f64; 3], [f64; 3]) {
+    let mask = fluid_box();
+    let walls = WallField::from_mask(&mask).unwrap();
+    let x0 = [25e-6, 50e-6, 150e-6];
+    let mut lg = LiggghtsParticles::new(params.clone(), &mask, flow, None, &setup(dir)).unwrap();
+    lg.add_particle(x0, [0.0; 3], 10e-6).unwrap();
+    let mut events = Vec::new();
+    lg.advance_by(flow, &walls, t, &mut events).unwrap();
+    let v_lg = lg.set().velocity[0];
+    let steps = lg.stats.dem_steps;
+    let exchanges = lg.stats.exchanges;
+    lg.close().unwrap();
+    assert!(steps > 100, "only {steps} DEM steps");
+    assert!(exchanges >= 1);
+    let mut set = ParticleSet::new();
+    set.push(x0, [0.0; 3], 5e-6);
+    let mut dem = Dem::new(params.clone()).unwrap();
+    dem.advance(&mut set, flow, &walls, t, &mut events);
+    (v_lg, set.velocity[0])
+}
+
+fn close_to(a: [f64; 3], b: [f64; 3], rel: f64) -> bool {
+    let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+    let n = (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]).sqrt();
+    d <= rel * n
+}
+
+#[test]
+fn settling_in_still_fluid_reaches_stokes_terminal_velocity_like_native() {
+    if !have_liggghts() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let p = DemParams::default();
+    let tau = response_time(p.density, 10e-6, p.fluid_viscosity);
+    let vt = settling_velocity(p.density, p.fluid_density, p.gravity, 10e-6, 1e-3);
+    let (lg, native) = both(&p, &Uniform([0.0; 3]), 30.0 * tau, dir.path());
+    println!("v_t exact {vt:?}\nLIGGGHTS {lg:?}\nnative   {native:?}");
+    assert!(close_to(lg, vt, 0.01), "LIGGGHTS {lg:?} vs exact {vt:?}");
+    assert!(close_to(native, vt, 0.01), "native {native:?} vs {vt:?}");
+    assert!(close_to(lg, native, 0.01));
+    assert!(dir.path().join("in.liggghts").is_file());
+}
+
+#[test]
+fn uniform_flow_carries_particles_at_fluid_plus_settling_velocity_like_native() {
+    if !have_liggghts() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let p = DemParams::default();
+    let u = [1e-3, 2e-4, 0.0];
+    let tau = response_time(p.density, 10e-6, p.fluid_viscosity);
+    let vt = settling_velocity(p.density, p.fluid_density, p.gravity, 10e-6, 1e-3);
+    let want = [u[0] + vt[0], u[1] + vt[1], u[2] + vt[2]];
+    let (lg, native) = both(&p, &Uniform(u), 30.0 * tau, dir.path());
+    println!("exact {want:?}\nLIGGGHTS {lg:?}\nnative   {native:?}");
+    assert!(close_to(lg, want, 0.01), "LIGGGHTS {lg:?} vs {want:?}");
+    assert!(close_to(native, want, 0.01));
+    assert!(close_to(lg, native, 0.01));
+}
+
+/// Exchanges 100 τ_p long (the implicit force fix applies F = Ksl (uf − v) with the current v
+/// at every DEM step, so the drag held over the interval cannot overshoot): the velocity
+/// relaxes to u + v_t, monotonically, with no growth.
+#[test]
+fn a_coupling_interval_of_100_response_times_stays_stable() {
+    if !have_liggghts() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let p = DemParams {
+        max_macro_step: 1.0,
+        ..DemParams::default()
+    };
+    let tau = response_time(p.density, 10e-6, p.fluid_viscosity);
+    let flow = Uniform([0.0; 3]);
+    let mask = fluid_box();
+    let walls = WallField::from_mask(&mask).unwrap();
+    let mut lg = LiggghtsParticles::new(p.clone(), &mask, &flow, None, &setup(dir.path())).unwrap();
+    lg.add_particle([50e-6, 50e-6, 100e-6], [0.0, 0.0, 1e-4], 10e-6)
+        .unwrap();
+    let vt = settling_velocity(p.density, p.fluid_density, p.gravity, 10e-6, 1e-3);
+    let mut events = Vec::new();
+    let mut last = f64::INFINITY;
+    for _ in 0..3 {
+        lg.advance_by(&flow, &walls, 100.0 * tau, &mut events)
+            .unwrap();
+        let v = lg.set().velocity[0];
+        let err = (v[2] - vt[2]).abs();
+        assert!(err <= last, "error grew: {err} after {last}");
+        last = err;
+    }
+    let per_exchange = lg.stats.dem_steps as f64 * lg.dt() / lg.stats.exchanges as f64;
+    println!(
+        "exchange length {:.1} tau_p, {} exchanges, final |v - v_t| = {last:e}",
+        per_exchange / tau,
+        lg.stats.exchanges
+    );
+    assert!(per_exchange >= 99.0 * tau, "{}", per_exchange / tau);
+    assert!(last <= 1e-3 * vt[2].abs(), "{last} vs {}", vt[2]);
+    lg.close().unwrap();
+}
+
+#[test]
+fn a_missing_library_says_what_to_install() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = setup(dir.path());
+    s.library = Some("/nonexistent/libliggghts.so.3".into());
+    let mask = fluid_box();
+    let err = LiggghtsParticles::new(DemParams::default(), &mask, &Uniform([0.0; 3]), None, &s)
+        .err()
+        .expect("no library, no LIGGGHTS");
+    let msg = err.to_string();
+    assert!(
+        msg.starts_with(
+            "LIGGGHTS worker: cannot load the LIGGGHTS library /nonexistent/libliggghts.so.3: "
+        ),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("apt-get install --no-install-recommends liggghts libliggghts-dev"),
+        "{msg}"
+    );
+    // the case folder is written before LIGGGHTS starts and stays
+    assert!(dir.path().join("in.liggghts").is_file());
+}
+
+#[test]
+fn a_liggghts_error_shows_the_command_and_the_screen_tail_and_keeps_the_case() {
+    if !have_liggghts() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let mask = fluid_box();
+    let mut lg = LiggghtsParticles::new(
+        DemParams::default(),
+        &mask,
+        &Uniform([0.0; 3]),
+        None,
+        &setup(dir.path()),
+    )
+    .unwrap();
+    let err = lg.command("fix broken all no/such/style").unwrap_err();
+    let msg = err.to_string();
+    println!("{msg}");
+    assert!(
+        msg.starts_with(
+            "LIGGGHTS stopped (exit status: 1) while running `fix broken all no/such/style` in "
+        ),
+        "{msg}"
+    );
+    assert!(msg.contains("ERROR: Invalid fix style"), "{msg}");
+    for f in ["in.liggghts", "screen.liggghts", "Allrun", "in.byhand"] {
+        assert!(dir.path().join(f).is_file(), "{f} lost");
+    }
+}

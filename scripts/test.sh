@@ -15,6 +15,8 @@ want cc gcc
 want_file /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf fonts-dejavu-core   # plot labels
 want simpleFoam openfoam       # external flow path (../shared/SOLVERS.md)
 want mpirun openmpi-bin        # decomposed OpenFOAM runs
+want liggghts liggghts         # external particle path (../shared/SOLVERS.md)
+want_file /usr/include/liggghts/library.h libliggghts-dev   # libliggghts.so.3 for the worker
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     log "installing: ${need[*]}"

@@ -110,18 +110,19 @@ fn version_from_banner(program: &str, banner: &str) -> Option<String> {
     first_version(banner)
 }
 
-/// libliggghts.so.3, which the in-process drag exchange loads at run time.
+/// libliggghts.so.3, which the LIGGGHTS worker loads at run time (`liggghts::api`); the version
+/// is the one in the library's file name (libliggghts.so.3.8.0 on Debian 12).
 fn liggghts_library() -> ToolReport {
-    let candidates = [
-        "/usr/lib/x86_64-linux-gnu/libliggghts.so.3",
-        "/usr/lib/aarch64-linux-gnu/libliggghts.so.3",
-        "/usr/lib/libliggghts.so.3",
-    ];
-    let path = candidates.iter().map(PathBuf::from).find(|p| p.exists());
+    let path = crate::liggghts::api::library_path();
+    let version = path.as_ref().and_then(|p| {
+        let real = std::fs::canonicalize(p).ok()?;
+        let name = real.file_name()?.to_string_lossy().into_owned();
+        name.strip_prefix("libliggghts.so.").map(String::from)
+    });
     ToolReport {
-        role: "LIGGGHTS C library (in-process coupling)",
-        program: "libliggghts.so.3",
-        version: path.as_ref().map(|_| "3".to_string()),
+        role: "LIGGGHTS library (particles: liggghts)",
+        program: crate::liggghts::api::SONAME,
+        version,
         path,
         debian_package: "libliggghts-dev",
     }

@@ -12,6 +12,11 @@ pub const DECK: &str = include_str!("../../templates/liggghts/in.liggghts");
 pub const BYHAND: &str = include_str!("../../templates/liggghts/in.byhand");
 pub const ALLRUN: &str = include_str!("../../templates/liggghts/Allrun");
 
+/// LIGGGHTS 3.8.0 refuses a mesh whose nodes span less than 1e-4 (in the unit system, here m)
+/// as a likely units mistake ("Mesh error - root causes: (a) mesh empty or (b) dimensions too
+/// small"); smaller samples get one extra triangle far upstream (see [`write_deck`]).
+pub const MIN_MESH_SPAN: f64 = 1.2e-4;
+
 /// Name of the wall mesh inside the case folder.
 pub const WALLS_STL: &str = "walls.stl";
 
@@ -99,6 +104,15 @@ pub fn write_deck(dir: &Path, mask: &PoreMask, spec: &DeckSpec) -> Result<Deck, 
     let impact = impact_speed(p, spec.max_fluid_speed);
     let dt = contact_step(p, 0.5 * dmin, impact);
     let margin = 2.0 * dmax + 2.0 * h;
+    let ext_max = ext.iter().copied().fold(0.0, f64::max);
+    // A sample smaller than LIGGGHTS' minimum mesh span gets its box extended below the origin
+    // and a one-voxel triangle in that corner, far from every particle.
+    let pad = if spec.grain_walls && ext_max < MIN_MESH_SPAN {
+        Some(-(MIN_MESH_SPAN - ext_max + 2.0 * h).max(margin))
+    } else {
+        None
+    };
+    let lo = pad.unwrap_or(-margin);
     let mut v = Vars::new();
     v.set("version", env!("CARGO_PKG_VERSION"))
         .set("name", spec.name.clone())
@@ -112,11 +126,11 @@ pub fn write_deck(dir: &Path, mask: &PoreMask, spec: &DeckSpec) -> Result<Deck, 
         )
         .set("voxel", e(h))
         .set("margin", e(margin))
-        .set("xlo", e(-margin))
+        .set("xlo", e(lo))
         .set("xhi", e(ext[0] + margin))
-        .set("ylo", e(-margin))
+        .set("ylo", e(lo))
         .set("yhi", e(ext[1] + margin))
-        .set("zlo", e(-margin))
+        .set("zlo", e(lo))
         .set("zhi", e(ext[2] + margin))
         .set("dmax", e(dmax))
         .set("dmin", e(dmin))
@@ -152,15 +166,32 @@ pub fn write_deck(dir: &Path, mask: &PoreMask, spec: &DeckSpec) -> Result<Deck, 
     }
     let mut walls = None;
     if spec.grain_walls {
-        let (stl, counts) = voxel_surface_stl(mask, spec.closed, "pore_walls");
+        let (mut stl, counts) = voxel_surface_stl(mask, spec.closed, "pore_walls");
         if counts.triangles == 0 {
             return Err(DeckError::NoWalls);
+        }
+        let mut pad_note = String::new();
+        if let Some(lo) = pad {
+            let c = lo / h + 1.0;
+            let end = stl.rfind("endsolid").expect("written above");
+            stl.insert_str(
+                end,
+                &format!(
+                    "facet normal 0 0 1\n outer loop\n  vertex {c} {c} {c}\n  vertex {} {c} {c}\n  vertex {c} {} {c}\n endloop\nendfacet\n",
+                    c + 1.0,
+                    c + 1.0
+                ),
+            );
+            pad_note = format!(
+                "\n# The sample is smaller than the 1e-4 m LIGGGHTS requires a mesh to span, so the box\n# reaches down to {} m on every axis and the STL's last triangle sits in that corner,\n# far from every particle (they are deleted once they leave the sample).",
+                e(lo)
+            );
         }
         write(&dir.join(WALLS_STL), &stl)?;
         v.set(
             "walls_note",
             format!(
-                "{WALLS_STL}, the voxel boundary of the pore space ({} triangles, in voxel units,\n# scaled by the voxel size); box faces normal to {} are walls too, inlet/outlet open.",
+                "{WALLS_STL}, the voxel boundary of the pore space ({} triangles, in voxel units,\n# scaled by the voxel size); box faces normal to {} are walls too, inlet/outlet open.{pad_note}",
                 counts.triangles,
                 closed_names(spec.closed)
             ),

@@ -467,9 +467,10 @@ impl LiggghtsParticles {
             for k in 0..n {
                 let _ = writeln!(
                     j,
-                    "set atom {} property/atom Ksl {} property/atom uf {} {} {}",
+                    "set atom {} property/atom Ksl {}\nset atom {} property/atom uf {} {} {}",
                     tags[k],
                     e(ksl[k]),
+                    tags[k],
                     e(uf[3 * k]),
                     e(uf[3 * k + 1]),
                     e(uf[3 * k + 2])

@@ -17,47 +17,184 @@ pub struct SurfaceCounts {
     pub triangles: usize,
 }
 
+/// One wall face of the voxel boundary: the face of voxel `v` normal to `axis` on `side`.
+type Face = ([usize; 3], usize, isize);
+
+fn wall_faces(mask: &PoreMask, closed: [bool; 3]) -> Vec<Face> {
+    let d = mask.dims;
+    let mut faces = Vec::new();
+    for k in 0..d[2] {
+        for j in 0..d[1] {
+            for i in 0..d[0] {
+                if !mask.is_pore(i, j, k) {
+                    continue;
+                }
+                for axis in 0..3 {
+                    for side in [-1isize, 1] {
+                        let mut q = [i as isize, j as isize, k as isize];
+                        q[axis] += side;
+                        let inside = (0..3).all(|a| q[a] >= 0 && q[a] < d[a] as isize);
+                        let wall = if inside {
+                            !mask.is_pore(q[0] as usize, q[1] as usize, q[2] as usize)
+                        } else {
+                            closed[axis]
+                        };
+                        if wall {
+                            faces.push(([i, j, k], axis, side));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    faces
+}
+
+/// A rectangle of merged coplanar faces: plane (axis, side, coordinate of the plane in voxel
+/// units), lower corner and size along (axis+1, axis+2).
+#[derive(Clone, Copy, Debug)]
+struct Rect {
+    axis: usize,
+    side: isize,
+    plane: usize,
+    lo: [usize; 2],
+    size: [usize; 2],
+}
+
+/// Greedy merge of the faces of each plane into maximal rectangles (rows first).
+fn merge(faces: &[Face], dims: [usize; 3]) -> Vec<Rect> {
+    use std::collections::BTreeMap;
+    let mut planes: BTreeMap<(usize, isize, usize), Vec<[usize; 2]>> = BTreeMap::new();
+    for &(v, axis, side) in faces {
+        let plane = if side > 0 { v[axis] + 1 } else { v[axis] };
+        let (a1, a2) = ((axis + 1) % 3, (axis + 2) % 3);
+        planes
+            .entry((axis, side, plane))
+            .or_default()
+            .push([v[a1], v[a2]]);
+    }
+    let mut rects = Vec::new();
+    for ((axis, side, plane), cells) in planes {
+        let (a1, a2) = ((axis + 1) % 3, (axis + 2) % 3);
+        let (n1, n2) = (dims[a1], dims[a2]);
+        let mut on = vec![false; n1 * n2];
+        for c in &cells {
+            on[c[0] + n1 * c[1]] = true;
+        }
+        for b in 0..n2 {
+            for a in 0..n1 {
+                if !on[a + n1 * b] {
+                    continue;
+                }
+                let mut w = 1;
+                while a + w < n1 && on[a + w + n1 * b] {
+                    w += 1;
+                }
+                let mut h = 1;
+                'grow: while b + h < n2 {
+                    for x in a..a + w {
+                        if !on[x + n1 * (b + h)] {
+                            break 'grow;
+                        }
+                    }
+                    h += 1;
+                }
+                for y in b..b + h {
+                    for x in a..a + w {
+                        on[x + n1 * y] = false;
+                    }
+                }
+                rects.push(Rect {
+                    axis,
+                    side,
+                    plane,
+                    lo: [a, b],
+                    size: [w, h],
+                });
+            }
+        }
+    }
+    rects
+}
+
+fn corner(r: &Rect, u: usize, w: usize) -> [usize; 3] {
+    let mut p = [0; 3];
+    p[r.axis] = r.plane;
+    p[(r.axis + 1) % 3] = u;
+    p[(r.axis + 2) % 3] = w;
+    p
+}
+
 /// The STL text and its counts. `closed[a]`: the two box faces normal to axis a are walls where
 /// a pore voxel touches them (the native `WallField::from_mask_closed` convention); open faces
 /// (inlet/outlet) get no triangles.
+///
+/// Coplanar faces are merged into maximal rectangles (LIGGGHTS' mesh costs time per triangle
+/// at every step), and each rectangle is triangulated as a fan over every mesh vertex on its
+/// boundary, so that neighbouring triangles always share whole edges (no T-junctions, which
+/// LIGGGHTS would treat as open edges and count a contact twice).
 pub fn voxel_surface_stl(
     mask: &PoreMask,
     closed: [bool; 3],
     name: &str,
 ) -> (String, SurfaceCounts) {
-    let d = mask.dims;
+    use std::collections::HashSet;
+    let faces = wall_faces(mask, closed);
+    let rects = merge(&faces, mask.dims);
+    let mut vertices: HashSet<[usize; 3]> = HashSet::new();
+    for r in &rects {
+        let (u0, w0) = (r.lo[0], r.lo[1]);
+        let (u1, w1) = (u0 + r.size[0], w0 + r.size[1]);
+        for p in [
+            corner(r, u0, w0),
+            corner(r, u1, w0),
+            corner(r, u1, w1),
+            corner(r, u0, w1),
+        ] {
+            vertices.insert(p);
+        }
+    }
     let mut out = String::new();
     let _ = writeln!(out, "solid {name}");
-    let mut n = SurfaceCounts::default();
-    let is_pore = |i: isize, j: isize, k: isize| -> Option<bool> {
-        if i < 0 || j < 0 || k < 0 || i >= d[0] as isize || j >= d[1] as isize || k >= d[2] as isize
-        {
-            None
-        } else {
-            Some(mask.is_pore(i as usize, j as usize, k as usize))
-        }
+    let mut n = SurfaceCounts {
+        faces: faces.len(),
+        triangles: 0,
     };
-    for k in 0..d[2] as isize {
-        for j in 0..d[1] as isize {
-            for i in 0..d[0] as isize {
-                if !mask.is_pore(i as usize, j as usize, k as usize) {
-                    continue;
-                }
-                for axis in 0..3 {
-                    for side in [-1isize, 1] {
-                        let mut q = [i, j, k];
-                        q[axis] += side;
-                        let wall = match is_pore(q[0], q[1], q[2]) {
-                            Some(p) => !p,
-                            None => closed[axis],
-                        };
-                        if wall {
-                            face(&mut out, [i, j, k], axis, side);
-                            n.faces += 1;
-                            n.triangles += 2;
-                        }
-                    }
-                }
+    for r in &rects {
+        let (u0, w0) = (r.lo[0], r.lo[1]);
+        let (u1, w1) = (u0 + r.size[0], w0 + r.size[1]);
+        // boundary walked counter-clockwise about +axis: (u0,w0) → (u1,w0) → (u1,w1) → (u0,w1)
+        let mut ring: Vec<[usize; 3]> = Vec::new();
+        for u in u0..u1 {
+            ring.push(corner(r, u, w0));
+        }
+        for w in w0..w1 {
+            ring.push(corner(r, u1, w));
+        }
+        for u in (u0 + 1..=u1).rev() {
+            ring.push(corner(r, u, w1));
+        }
+        for w in (w0 + 1..=w1).rev() {
+            ring.push(corner(r, u0, w));
+        }
+        ring.retain(|p| vertices.contains(p));
+        let f = |p: [usize; 3]| [p[0] as f64, p[1] as f64, p[2] as f64];
+        let mut emit = |a: [f64; 3], b: [f64; 3], c: [f64; 3]| {
+            let tri = if r.side < 0 { [a, b, c] } else { [a, c, b] };
+            triangle(&mut out, r.axis, r.side, tri);
+            n.triangles += 1;
+        };
+        if ring.len() == 4 {
+            emit(f(ring[0]), f(ring[1]), f(ring[2]));
+            emit(f(ring[0]), f(ring[2]), f(ring[3]));
+        } else {
+            // vertices of neighbours on the boundary: fan from the centre over all of them
+            let mut centre = [0.0; 3];
+            centre[r.axis] = r.plane as f64;
+            centre[(r.axis + 1) % 3] = u0 as f64 + 0.5 * r.size[0] as f64;
+            centre[(r.axis + 2) % 3] = w0 as f64 + 0.5 * r.size[1] as f64;
+            for i in 0..ring.len() {
+                emit(centre, f(ring[i]), f(ring[(i + 1) % ring.len()]));
             }
         }
     }
@@ -65,44 +202,19 @@ pub fn voxel_surface_stl(
     (out, n)
 }
 
-/// The face of voxel `v` normal to `axis` on `side`, normal pointing into the voxel (the pore).
-fn face(out: &mut String, v: [isize; 3], axis: usize, side: isize) {
-    let (a1, a2) = ((axis + 1) % 3, (axis + 2) % 3);
-    let mut base = [v[0] as f64, v[1] as f64, v[2] as f64];
-    if side > 0 {
-        base[axis] += 1.0;
-    }
-    let corner = |u: f64, w: f64| {
-        let mut p = base;
-        p[a1] += u;
-        p[a2] += w;
-        p
-    };
+/// One facet; the normal points into the pore (−side along `axis`).
+fn triangle(out: &mut String, axis: usize, side: isize, t: [[f64; 3]; 3]) {
     let mut normal = [0.0; 3];
     normal[axis] = -(side as f64);
-    let (p00, p10, p11, p01) = (
-        corner(0.0, 0.0),
-        corner(1.0, 0.0),
-        corner(1.0, 1.0),
-        corner(0.0, 1.0),
+    let _ = writeln!(
+        out,
+        "facet normal {} {} {}\n outer loop",
+        normal[0], normal[1], normal[2]
     );
-    // (a1, a2, axis) is right-handed: p00 → p10 → p11 winds about +axis.
-    let tris = if side < 0 {
-        [[p00, p10, p11], [p00, p11, p01]]
-    } else {
-        [[p00, p11, p10], [p00, p01, p11]]
-    };
-    for t in tris {
-        let _ = writeln!(
-            out,
-            "facet normal {} {} {}\n outer loop",
-            normal[0], normal[1], normal[2]
-        );
-        for p in t {
-            let _ = writeln!(out, "  vertex {} {} {}", p[0], p[1], p[2]);
-        }
-        let _ = writeln!(out, " endloop\nendfacet");
+    for p in t {
+        let _ = writeln!(out, "  vertex {} {} {}", p[0], p[1], p[2]);
     }
+    let _ = writeln!(out, " endloop\nendfacet");
 }
 
 #[cfg(test)]
@@ -115,6 +227,60 @@ mod tests {
             a[2] * b[0] - a[0] * b[2],
             a[0] * b[1] - a[1] * b[0],
         ]
+    }
+
+    fn parse(stl: &str) -> Vec<[[f64; 3]; 3]> {
+        let v: Vec<[f64; 3]> = stl
+            .lines()
+            .filter_map(|l| l.trim().strip_prefix("vertex "))
+            .map(|r| {
+                let t: Vec<f64> = r.split(' ').map(|x| x.parse().unwrap()).collect();
+                [t[0], t[1], t[2]]
+            })
+            .collect();
+        v.chunks(3).map(|c| [c[0], c[1], c[2]]).collect()
+    }
+
+    fn area(t: &[[f64; 3]; 3]) -> f64 {
+        let e1 = [t[1][0] - t[0][0], t[1][1] - t[0][1], t[1][2] - t[0][2]];
+        let e2 = [t[2][0] - t[0][0], t[2][1] - t[0][1], t[2][2] - t[0][2]];
+        let c = cross(e1, e2);
+        0.5 * (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt()
+    }
+
+    /// An enclosed pore of 4 voxels (an L plus one on top): merged, conforming and watertight:
+    /// every edge is shared by exactly two triangles, and the area is the face count.
+    #[test]
+    fn merged_surface_is_watertight_without_t_junctions() {
+        let dims = [5, 5, 5];
+        let mut pore = vec![false; 125];
+        for (i, j, k) in [(1, 1, 1), (2, 1, 1), (3, 1, 1), (1, 2, 1), (1, 1, 2)] {
+            pore[i + 5 * (j + 5 * k)] = true;
+        }
+        let mask = PoreMask::new(dims, 1.0, pore);
+        let (stl, n) = voxel_surface_stl(&mask, [true; 3], "w");
+        assert_eq!(n.faces, 5 * 6 - 2 * 4);
+        assert!(n.triangles < 2 * n.faces, "{n:?}");
+        let tris = parse(&stl);
+        let total: f64 = tris.iter().map(area).sum();
+        assert!((total - n.faces as f64).abs() < 1e-9);
+        let mut edges = std::collections::HashMap::new();
+        for t in &tris {
+            for (a, b) in [(0, 1), (1, 2), (2, 0)] {
+                let key = |p: [f64; 3]| {
+                    (
+                        (2.0 * p[0]) as i64,
+                        (2.0 * p[1]) as i64,
+                        (2.0 * p[2]) as i64,
+                    )
+                };
+                let (p, q) = (key(t[a]), key(t[b]));
+                *edges
+                    .entry(if p < q { (p, q) } else { (q, p) })
+                    .or_insert(0) += 1;
+            }
+        }
+        assert!(edges.values().all(|&c| c == 2), "{edges:?}");
     }
 
     /// A duct: 3×3 cross-section of pore inside solid, open along x. Faces: 4 sides × 3 × L.
@@ -136,6 +302,8 @@ mod tests {
         };
         let (stl, n) = voxel_surface_stl(&mask, [false, true, true], "walls");
         assert_eq!(n.faces, 4 * 3 * 4);
+        // each of the 4 walls is one 4 × 3 rectangle: 2 triangles
+        assert_eq!(n.triangles, 8);
         assert_eq!(stl.matches("facet normal").count(), n.triangles);
         // every triangle's winding agrees with its stated normal
         let mut lines = stl.lines();
@@ -163,6 +331,9 @@ mod tests {
                 assert!(dot > 0.0, "winding against normal {nrm:?}: {v:?}");
             }
         }
+        let tris = parse(&stl);
+        let area: f64 = tris.iter().map(|t| area(t)).sum();
+        assert!((area - n.faces as f64).abs() < 1e-9, "{area}");
         // open along every axis: only the solid/pore faces
         let (_, open) = voxel_surface_stl(&mask, [false; 3], "walls");
         assert_eq!(open.faces, 4 * 3 * 4);

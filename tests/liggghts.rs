@@ -215,3 +215,78 @@ fn a_liggghts_error_shows_the_command_and_the_screen_tail_and_keeps_the_case() {
         assert!(dir.path().join(f).is_file(), "{f} lost");
     }
 }
+
+/// `poretrap run` with `particles.solver: liggghts` on a small sphere array, native and
+/// OpenFOAM-free: exact mass balance, one events.csv row per injected particle, and the case
+/// folder (deck, walls, journal, Allrun) kept in the run folder.
+#[test]
+fn a_manifest_run_with_liggghts_balances_and_keeps_its_case() {
+    if !have_liggghts() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let exe = env!("CARGO_BIN_EXE_poretrap");
+    let gen = std::process::Command::new(exe)
+        .args(["generate", "sc-array", "--solid-fraction", "0.3"])
+        .args([
+            "--cell-voxels",
+            "12",
+            "--cells",
+            "2",
+            "--voxel-size",
+            "4 um",
+        ])
+        .args(["--out", "sc.mhd", "--quiet"])
+        .current_dir(d)
+        .output()
+        .unwrap();
+    assert!(gen.status.success(), "{gen:?}");
+    std::fs::write(
+        d.join("m.yaml"),
+        "version: 1\nname: lg\nseed: 5\nimage: { path: sc.mhd }\nflow: { sides: wall }\n\
+         particles: { solver: liggghts, diameter: 8 um, concentration: 5 %, gravity: false }\n\
+         coupling: { darcy_velocity: 1 mm/s, pore_volumes: 0.3 }\n",
+    )
+    .unwrap();
+    let run = std::process::Command::new(exe)
+        .args(["run", "m.yaml", "--out", "out", "--quiet"])
+        .current_dir(d)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&run.stdout),
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("out/results.json")).unwrap())
+            .unwrap();
+    let f = &r["filtration"];
+    assert_eq!(f["particle_solver"], "liggghts");
+    let n = |k: &str| f[k].as_u64().unwrap();
+    assert!(n("injected") > 10, "{f}");
+    assert_eq!(
+        n("injected"),
+        n("exited") + n("retained") + n("in_flight"),
+        "{f}"
+    );
+    let events = std::fs::read_to_string(d.join("out/events.csv")).unwrap();
+    assert_eq!(events.lines().count() as u64, 1 + n("injected"));
+    assert!(f["exchange"]["exchanges"].as_u64().unwrap() > 0);
+    let case = d.join("out/cases/liggghts");
+    for file in [
+        "in.liggghts",
+        "walls.stl",
+        "in.byhand",
+        "Allrun",
+        "journal.liggghts",
+        "screen.liggghts",
+    ] {
+        assert!(case.join(file).is_file(), "{file} missing");
+    }
+    let deck = std::fs::read_to_string(case.join("in.liggghts")).unwrap();
+    assert!(deck.contains("fix             cfd2 all couple/cfd/force/implicit"));
+    assert!(deck.contains("atom_modify     map array sort 0 0.0"));
+}

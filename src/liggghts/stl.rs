@@ -332,8 +332,8 @@ mod tests {
             }
         }
         let tris = parse(&stl);
-        let area: f64 = tris.iter().map(|t| area(t)).sum();
-        assert!((area - n.faces as f64).abs() < 1e-9, "{area}");
+        let total: f64 = tris.iter().map(area).sum();
+        assert!((total - n.faces as f64).abs() < 1e-9, "{total}");
         // open along every axis: only the solid/pore faces
         let (_, open) = voxel_surface_stl(&mask, [false; 3], "walls");
         assert_eq!(open.faces, 4 * 3 * 4);

@@ -17,6 +17,12 @@ want simpleFoam openfoam       # external flow path (../shared/SOLVERS.md)
 want mpirun openmpi-bin        # decomposed OpenFOAM runs
 want liggghts liggghts         # external particle path (../shared/SOLVERS.md)
 want_file /usr/include/liggghts/library.h libliggghts-dev   # libliggghts.so.3 for the worker
+# A real scheduler for tests/slurm.rs (scripts/slurm-local.sh): Debian 12 splits slurm-wlm into
+# these; munge authenticates the daemons.
+want munged munge
+want slurmctld slurmctld
+want slurmd slurmd
+want sbatch slurm-client
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     log "installing: ${need[*]}"

@@ -3,8 +3,11 @@
 //! pore space as solid voxels and the flow is re-solved (warm start), which is how caught
 //! particles clog the rock. Written against two traits so that external solvers plug in.
 
+pub mod bytes;
 pub mod cell_flow;
+pub mod checkpoint;
 pub mod native;
+pub mod native_state;
 pub mod paint;
 pub mod run;
 
@@ -24,6 +27,15 @@ pub trait SolvedFlow: FluidVelocity {
 pub trait FlowSolver {
     /// Solve on `fluid` (pore = fluid), starting from the previous solution when there is one.
     fn solve(&mut self, fluid: &PoreMask) -> Result<Box<dyn SolvedFlow>>;
+    /// Checkpoint: append the solver's state (the current flow and its warm start) to `out`.
+    /// Solvers that cannot checkpoint say so.
+    fn save_state(&self, _out: &mut bytes::Enc) -> Result<()> {
+        anyhow::bail!("this flow solver cannot write checkpoints")
+    }
+    /// Restore a state written by `save_state`; returns the current flow.
+    fn restore_state(&mut self, _input: &mut bytes::Dec) -> Result<Box<dyn SolvedFlow>> {
+        anyhow::bail!("this flow solver cannot resume from checkpoints")
+    }
 }
 
 /// Particle counts; injected = exited + retained + in_flight exactly.
@@ -33,6 +45,28 @@ pub struct Balance {
     pub exited: u64,
     pub retained: u64,
     pub in_flight: u64,
+}
+
+/// What a particle solver spent, for speed reports (results.json → filtration.work).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct ParticleWork {
+    /// Particle steps of any length (free flight, adaptive, contact).
+    pub particle_steps: u64,
+    /// Of those, steps of the contact size.
+    pub contact_particle_steps: u64,
+    /// Of those, steps in which the particle touched a wall or another particle.
+    pub touching_particle_steps: u64,
+    /// Wall time inside the particle solver, s.
+    pub time_s: f64,
+    /// Threads it ran on.
+    pub threads: usize,
+}
+
+impl ParticleWork {
+    /// Particle steps per second of wall time per thread.
+    pub fn steps_per_s_per_thread(&self) -> f64 {
+        self.particle_steps as f64 / self.time_s.max(1e-300) / self.threads.max(1) as f64
+    }
 }
 
 /// A particle solver the loop advances interval by interval.
@@ -51,4 +85,16 @@ pub trait ParticleSolver {
     /// Centres (m) and radii (m) of the retained particles.
     fn retained(&self) -> Vec<([f64; 3], f64)>;
     fn balance(&self) -> Balance;
+    /// Work done so far (zeros when the solver does not count it).
+    fn work(&self) -> ParticleWork {
+        ParticleWork::default()
+    }
+    /// Checkpoint: append the particle state to `out`.
+    fn save_state(&self, _out: &mut bytes::Enc) -> Result<()> {
+        anyhow::bail!("this particle solver cannot write checkpoints")
+    }
+    /// Restore a state written by `save_state`.
+    fn restore_state(&mut self, _input: &mut bytes::Dec) -> Result<()> {
+        anyhow::bail!("this particle solver cannot resume from checkpoints")
+    }
 }

@@ -1,7 +1,12 @@
 //! The native solvers behind the coupling traits: the voxel Stokes solver (scaled to the
 //! injection's Darcy velocity) and the DEM.
 
-use super::{Balance, FlowSolver, ParticleSolver, SolvedFlow};
+use super::bytes::{Dec, Enc};
+use super::native_state::{
+    decode_field, decode_injector, decode_particles, encode_field, encode_injector,
+    encode_particles,
+};
+use super::{Balance, FlowSolver, ParticleSolver, ParticleWork, SolvedFlow};
 use crate::image::voxel::PoreMask;
 use crate::native::dem::{
     Dem, DemParams, FluidVelocity, Injector, ParticleEvent, ParticleSet, ParticleState, WallField,
@@ -60,6 +65,26 @@ impl NativeFlow {
     }
 }
 
+impl NativeFlow {
+    /// The field as the particles see it: scaled to the injection's Darcy velocity.
+    fn scaled(&self, field: &FluidField) -> ScaledStokes {
+        let scale = self.darcy_velocity / field.darcy_velocity;
+        let drop = match self.params.drive {
+            stokes::Drive::PressureDrop { pa } => pa * scale,
+            stokes::Drive::BodyForce { pa_per_m } => {
+                // body force: no buffer slices, the solved grid is the image
+                pa_per_m * scale * field.dims[self.params.axis.index()] as f64 * field.voxel_size
+            }
+        };
+        ScaledStokes {
+            sampler: field.sampler(),
+            scale,
+            permeability: field.permeability_m2,
+            pressure_drop: drop,
+        }
+    }
+}
+
 impl FlowSolver for NativeFlow {
     fn solve(&mut self, fluid: &PoreMask) -> Result<Box<dyn SolvedFlow>> {
         let field = stokes::solve(fluid, &self.params, self.last.as_ref(), &mut |_| {})
@@ -71,19 +96,38 @@ impl FlowSolver for NativeFlow {
             );
         }
         self.iterations.push(field.iterations);
-        let scale = self.darcy_velocity / field.darcy_velocity;
-        let drop = match self.params.drive {
-            stokes::Drive::PressureDrop { pa } => pa * scale,
-            stokes::Drive::BodyForce { pa_per_m } => {
-                pa_per_m * scale * fluid.dims[self.params.axis.index()] as f64 * fluid.voxel_size
-            }
-        };
-        let flow = ScaledStokes {
-            sampler: field.sampler(),
-            scale,
-            permeability: field.permeability_m2,
-            pressure_drop: drop,
-        };
+        let flow = self.scaled(&field);
+        self.last = Some(field);
+        Ok(Box::new(flow))
+    }
+
+    fn save_state(&self, out: &mut Enc) -> Result<()> {
+        let field = self
+            .last
+            .as_ref()
+            .context("checkpoint: the flow has not been solved yet")?;
+        out.tag("native-flow");
+        out.usize(self.iterations.len());
+        self.iterations.iter().for_each(|&n| out.usize(n));
+        encode_field(out, field);
+        Ok(())
+    }
+
+    fn restore_state(&mut self, input: &mut Dec) -> Result<Box<dyn SolvedFlow>> {
+        input.tag("native-flow")?;
+        let n = input.usize("flow solve count")?;
+        self.iterations = (0..n)
+            .map(|_| input.usize("solver iterations"))
+            .collect::<Result<_, _>>()?;
+        let field = decode_field(input)?;
+        if field.axis != self.params.axis {
+            bail!(
+                "checkpoint: the saved flow is along {}, this run along {}",
+                field.axis,
+                self.params.axis
+            );
+        }
+        let flow = self.scaled(&field);
         self.last = Some(field);
         Ok(Box::new(flow))
     }
@@ -94,6 +138,7 @@ pub struct NativeParticles {
     dem: Dem,
     set: ParticleSet,
     injector: Injector,
+    work: ParticleWork,
 }
 
 impl NativeParticles {
@@ -111,6 +156,10 @@ impl NativeParticles {
             dem: Dem::new(params).context("particles")?,
             set: ParticleSet::new(),
             injector,
+            work: ParticleWork {
+                threads: rayon::current_num_threads(),
+                ..ParticleWork::default()
+            },
         })
     }
 
@@ -132,6 +181,7 @@ impl ParticleSolver for NativeParticles {
         duration: f64,
         events: &mut Vec<ParticleEvent>,
     ) -> Result<()> {
+        let start = std::time::Instant::now();
         let stats = self.dem.advance_with_injection(
             &mut self.set,
             flow,
@@ -140,6 +190,10 @@ impl ParticleSolver for NativeParticles {
             duration,
             events,
         );
+        self.work.time_s += start.elapsed().as_secs_f64();
+        self.work.particle_steps += stats.particle_steps;
+        self.work.contact_particle_steps += stats.contact_particle_steps;
+        self.work.touching_particle_steps += stats.touching_particle_steps;
         if stats.non_finite {
             bail!(
                 "particles: non-finite particle state at t = {:e} s (time step too long for the contact stiffness?)",
@@ -167,5 +221,34 @@ impl ParticleSolver for NativeParticles {
             retained: self.set.retained(),
             in_flight: self.set.in_flight(),
         }
+    }
+
+    fn work(&self) -> ParticleWork {
+        self.work
+    }
+
+    fn save_state(&self, out: &mut Enc) -> Result<()> {
+        out.tag("native-dem");
+        encode_injector(out, &self.injector.progress());
+        encode_particles(out, &self.set);
+        // step counters, so a resumed run reports the work of the whole run
+        out.u64(self.work.particle_steps);
+        out.u64(self.work.contact_particle_steps);
+        out.u64(self.work.touching_particle_steps);
+        out.f64(self.work.time_s);
+        Ok(())
+    }
+
+    fn restore_state(&mut self, input: &mut Dec) -> Result<()> {
+        input.tag("native-dem")?;
+        let progress = decode_injector(input)?;
+        let set = decode_particles(input)?;
+        self.work.particle_steps = input.u64("particle steps")?;
+        self.work.contact_particle_steps = input.u64("contact particle steps")?;
+        self.work.touching_particle_steps = input.u64("touching particle steps")?;
+        self.work.time_s = input.f64("particle solver time")?;
+        self.injector.restore_progress(progress);
+        self.set = set;
+        Ok(())
     }
 }

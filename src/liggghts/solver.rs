@@ -26,8 +26,8 @@ use crate::coupling::{Balance, ParticleSolver, SolvedFlow};
 use crate::geom::Axis;
 use crate::image::voxel::PoreMask;
 use crate::native::dem::{
-    assess, drag_coefficient, CaptureProbe, CellList, Dem, DemParams, EventKind, FluidVelocity,
-    Injector, ParticleEvent, ParticleSet, ParticleState, WallField,
+    approach_flow, assess, drag_coefficient, CaptureProbe, CellList, Dem, DemParams, EventKind,
+    FluidVelocity, Injector, ParticleEvent, ParticleSet, ParticleState, WallField,
 };
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -404,7 +404,7 @@ impl LiggghtsParticles {
             if let Some(mechanism) = found {
                 let time = self.set.time;
                 self.set.state[i] = ParticleState::Retained { mechanism, time };
-                self.set.capture_fluid[i] = u;
+                self.set.capture_fluid[i] = approach_flow(flow, x, a);
                 self.set.velocity[i] = [0.0; 3];
                 self.set.omega[i] = [0.0; 3];
                 events.push(ParticleEvent {

@@ -1,19 +1,22 @@
 //! Stage 3: particles injected into the flow and coupled to it (native flow + native DEM);
 //! the per-particle record (events.csv), the interval table, and the filtration summary.
 
+use super::checkpoint::CheckpointOptions;
 use super::flow_stage::{stokes_params, FlowOutcome};
 use super::foam_flow::FoamFlow;
 use super::plan::{FlowPlan, FlowSolverKind, ParticlePlan, ParticleSolverKind};
 use crate::coupling::native::{NativeFlow, NativeParticles};
-use crate::coupling::run::{run_loop, CoupledRun, IntervalRecord, Schedule};
-use crate::coupling::{Balance, FlowSolver, ParticleSolver};
+use crate::coupling::run::{
+    run_loop_from, AtBoundary, CoupledRun, IntervalRecord, LoopState, Schedule,
+};
+use crate::coupling::{Balance, FlowSolver, ParticleSolver, ParticleWork};
 use crate::geom::Axis;
 use crate::image::voxel::PoreMask;
 use crate::liggghts::{ExchangeStats, LiggghtsParticles, LiggghtsSetup};
 use crate::native::dem::{EventKind, Mechanism};
 use crate::post::lambda::{lambda_from_effluent, lambda_from_profile, Estimate};
 use crate::progress::Stage;
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use serde::Serialize;
 use std::path::Path;
 
@@ -31,11 +34,21 @@ pub struct Filtration {
     pub clogged_at_s: Option<f64>,
     /// Permeability at the end over the clean value.
     pub final_k_over_k0: f64,
+    /// Particle steps and time the particle solver spent.
+    pub work: WorkReport,
     /// "native" or "liggghts".
     pub particle_solver: &'static str,
     /// LIGGGHTS runs: what the drag exchanges cost.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub exchange: Option<ExchangeStats>,
+}
+
+/// results.json → filtration.work.
+#[derive(Debug, Serialize)]
+pub struct WorkReport {
+    #[serde(flatten)]
+    pub work: ParticleWork,
+    pub particle_steps_per_s_per_thread: f64,
 }
 
 #[derive(Debug, Default, Serialize)]
@@ -60,15 +73,24 @@ pub struct ParticleOutcome {
 }
 
 /// Solve the clean flow (native or OpenFOAM), then run the coupling loop with the native DEM
-/// or LIGGGHTS (its case in `cases_dir/liggghts`).
+/// or LIGGGHTS (its case in `cases_dir/liggghts`), from its checkpoint when resuming (native
+/// flow + native DEM only: the external solvers cannot checkpoint). The clean flow is always
+/// solved afresh (a cold start: the same bits as the first run) since the injector and the
+/// clean-bed outputs derive from it.
 pub fn run_particles(
     fluid: &PoreMask,
     flow_plan: &FlowPlan,
     particles: &ParticlePlan,
     axis: Axis,
+    checkpoints: &CheckpointOptions,
     cases_dir: &Path,
     name: &str,
 ) -> Result<ParticleOutcome> {
+    let native_pair = flow_plan.solver == FlowSolverKind::Native
+        && particles.solver == ParticleSolverKind::Native;
+    if checkpoints.resume && !native_pair {
+        bail!("--resume: checkpoints are written by native flow + native particle runs only");
+    }
     let mut native_flow: Option<NativeFlow> = None;
     let mut foam_flow: Option<FoamFlow> = None;
     let flow_solver: &mut dyn FlowSolver = match flow_plan.solver {
@@ -134,19 +156,34 @@ pub fn run_particles(
             )
         }
     };
+    let (state, flow) = match checkpoints.restore(axis, flow_solver, solver)? {
+        Some(restored) => restored,
+        None => (LoopState::start(), flow),
+    };
+    let intervals_total = (schedule.duration / schedule.interval).ceil().max(1.0) as usize;
+    let mut at_boundary = checkpoints.at_boundary(axis, intervals_total, pore_volume_time);
+    let mut no_checkpoints =
+        |_: &LoopState, _: &dyn FlowSolver, _: &dyn ParticleSolver| -> Result<()> { Ok(()) };
+    let boundary: &mut AtBoundary<'_> = if native_pair {
+        &mut at_boundary
+    } else {
+        &mut no_checkpoints
+    };
     let stage = Stage::start("particles");
-    let run = run_loop(
+    let run = run_loop_from(
         fluid,
         &schedule,
         flow_solver,
         flow,
         solver,
+        state,
         |r: &IntervalRecord| {
             stage.note(&format!(
                 "{:.2} PV, injected {}, exited {}, retained {}",
                 r.pore_volumes, r.balance.injected, r.balance.exited, r.balance.retained
             ));
         },
+        boundary,
     )?;
     stage.finish();
     let balance = solver.balance();
@@ -161,10 +198,9 @@ pub fn run_particles(
     }
     .context("particles: the clean-bed flow is missing")?;
     let mut filtration = summarise(&run, balance, length, axis, k0, schedule.pore_volume_time);
-    filtration.particle_solver = match particles.solver {
-        ParticleSolverKind::Native => "native",
-        ParticleSolverKind::Liggghts => "liggghts",
-    };
+    if particles.solver == ParticleSolverKind::Liggghts {
+        filtration.particle_solver = "liggghts";
+    }
     filtration.exchange = exchange;
     Ok(ParticleOutcome {
         clean_flow,
@@ -215,6 +251,10 @@ fn summarise(
         flow_solves: run.flow_solves,
         clogged_at_s: run.clogged_at,
         final_k_over_k0: last.map(|r| r.permeability_m2 / k0).unwrap_or(1.0),
+        work: WorkReport {
+            work: run.particle_work,
+            particle_steps_per_s_per_thread: run.particle_work.steps_per_s_per_thread(),
+        },
         particle_solver: "native",
         exchange: None,
     }

@@ -64,7 +64,6 @@ pub(super) struct Work {
     pub slow_time: f64,
     /// Set when retained during this macro step: mechanism and time offset in the step (s).
     pub retained: Option<(Mechanism, f64)>,
-    pub capture_u: [f64; 3],
     pub steps: u64,
     pub contact_steps: u64,
     /// Contact steps in which the particle actually touched something.
@@ -357,7 +356,6 @@ fn capture_check(
         return false;
     };
     w.retained = Some((mech, t_local));
-    w.capture_u = w.u;
     w.v = [0.0; 3];
     w.om = [0.0; 3];
     true

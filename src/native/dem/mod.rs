@@ -35,7 +35,8 @@ mod tests;
 mod walls;
 
 pub use capture::{
-    assess, classify, downstream_clearance, probe_directions, wall_contact_normals, CaptureProbe,
+    approach_flow, assess, classify, downstream_clearance, probe_directions, released,
+    wall_contact_normals, CaptureProbe,
 };
 pub use cells::CellList;
 pub use contact::{
@@ -45,7 +46,7 @@ pub use drag::{
     drag_coefficient, faxen_factor, response_time, rotational_response_time, settling_velocity,
 };
 pub use error::DemError;
-pub use inject::Injector;
+pub use inject::{Injector, InjectorProgress};
 pub use params::{CaptureParams, ContactModel, DemParams, Scheme, SizeDistribution};
 pub use scene::{scene_numbers, Choice, SceneInputs, SceneNumbers};
 pub use state::{EventKind, Mechanism, ParticleEvent, ParticleSet, ParticleState, Spring, WALL};

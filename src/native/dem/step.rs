@@ -20,6 +20,7 @@
 //! - A lock group whose particle outruns its reach cuts H short; the others then take the
 //!   shortened H.
 
+use super::capture;
 use super::cells::CellList;
 use super::contact::{self, ContactLaw};
 use super::error::DemError;
@@ -70,6 +71,11 @@ pub struct StepStats {
 /// Fraction of the particles' speeds added to their relative speed when bounding how fast a
 /// moving pair can close its gap within a macro step (the flow changes along their paths).
 const PAIR_FLOW_MARGIN: f64 = 0.1;
+
+/// Lock groups smaller than this are sub-cycled on one thread: a sub-step of one member costs
+/// about a microsecond, less than waking the pool twice per sub-step (measured on the quickstart
+/// scene: with a threshold of 64 a third of the run was spent in futex waits).
+const LOCK_PARALLEL_MIN: usize = 512;
 
 #[inline(always)]
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -163,13 +169,11 @@ impl Dem {
         let cap = &self.params.capture;
         let mut n = 0;
         for i in 0..set.len() {
-            if !set.is_retained(i) {
+            let ParticleState::Retained { mechanism, .. } = set.state[i] else {
                 continue;
-            }
-            let u = fluid.velocity(set.position[i]);
-            let c = set.capture_fluid[i];
-            let d = norm([u[0] - c[0], u[1] - c[1], u[2] - c[2]]);
-            if d > cap.release_fraction * norm(c) + cap.speed_floor {
+            };
+            let now = capture::approach_flow(fluid, set.position[i], set.radius[i]);
+            if capture::released(set.capture_fluid[i], now, mechanism, cap) {
                 set.state[i] = ParticleState::Free;
                 set.slow_time[i] = 0.0;
                 n += 1;
@@ -456,7 +460,7 @@ impl Dem {
                                 integrate::lock_force_kick(&env, &b, w, &nbrs[w.i], hs, t_local);
                             }
                         };
-                        if lock_items.len() >= 64 {
+                        if lock_items.len() >= LOCK_PARALLEL_MIN {
                             lock_items.par_iter_mut().with_min_len(16).for_each(kernel);
                         } else {
                             lock_items.iter_mut().for_each(kernel);
@@ -518,7 +522,7 @@ impl Dem {
             if let Some((mechanism, tl)) = w.retained {
                 let time = t0 + tl.min(h_eff);
                 set.state[i] = ParticleState::Retained { mechanism, time };
-                set.capture_fluid[i] = w.capture_u;
+                set.capture_fluid[i] = capture::approach_flow(fluid, w.x, set.radius[i]);
                 set.velocity[i] = [0.0; 3];
                 set.omega[i] = [0.0; 3];
                 events.push(ParticleEvent {

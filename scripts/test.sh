@@ -16,6 +16,8 @@ want_file /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf fonts-dejavu-core   # 
 want simpleFoam openfoam       # external flow path (../shared/SOLVERS.md)
 want mpirun openmpi-bin        # decomposed OpenFOAM runs
 want gmsh gmsh                 # gmsh (tetrahedral) mesh route of OpenFOAM
+want liggghts liggghts         # external particle path (../shared/SOLVERS.md)
+want_file /usr/include/liggghts/library.h libliggghts-dev   # libliggghts.so.3 for the worker
 # A real scheduler for tests/slurm.rs (scripts/slurm-local.sh): Debian 12 splits slurm-wlm into
 # these; munge authenticates the daemons.
 want munged munge

@@ -10,6 +10,7 @@ pub mod foam;
 pub mod geom;
 pub mod hpc;
 pub mod image;
+pub mod liggghts;
 pub mod manifest;
 pub mod mesh;
 pub mod native;

@@ -4,6 +4,7 @@
 //! particles clog the rock. Written against two traits so that external solvers plug in.
 
 pub mod bytes;
+pub mod cell_flow;
 pub mod checkpoint;
 pub mod native;
 pub mod native_state;

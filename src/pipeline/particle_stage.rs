@@ -1,22 +1,24 @@
-//! Stage 3: particles injected into the flow and coupled to it (native flow + native DEM);
-//! the records post-processing reads: sample.json (before the loop), the per-particle record
-//! (events.csv) and the interval table, plus the particle VTK series while the loop runs.
+//! Stage 3: particles injected into the flow and coupled to it (native or OpenFOAM flow, native
+//! DEM or LIGGGHTS); the per-particle record (events.csv) and the interval table, written as the
+//! run goes so that `poretrap post` can analyse an interrupted run.
 
 use super::checkpoint::CheckpointOptions;
 use super::flow_stage::{stokes_params, FlowOutcome};
+use super::foam_flow::FoamFlow;
 use super::output::{write_atomic, write_json};
 use super::particle_frames::FrameWriter;
-use super::plan::{FlowPlan, ParticlePlan};
+use super::plan::{FlowPlan, FlowSolverKind, ParticlePlan, ParticleSolverKind};
 use super::post_stage::SAMPLE_FILE;
 use crate::coupling::native::{NativeFlow, NativeParticles};
-use crate::coupling::run::{run_loop_from, CoupledRun, IntervalRecord, LoopState, Schedule};
-use crate::coupling::{FlowSolver, ParticleWork};
+use crate::coupling::run::{run_loop_from, AtBoundary, IntervalRecord, LoopState, Schedule};
+use crate::coupling::{FlowSolver, ParticleSolver, ParticleWork};
 use crate::geom::Axis;
 use crate::image::voxel::PoreMask;
+use crate::liggghts::{ExchangeStats, LiggghtsParticles, LiggghtsSetup};
 use crate::native::dem::{EventKind, Mechanism, ParticleEvent};
 use crate::post::sample::SampleInfo;
 use crate::progress::Stage;
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use serde::Serialize;
 use std::path::Path;
 
@@ -32,14 +34,19 @@ pub struct WorkReport {
 /// Everything the particle stage hands back to the run.
 pub struct ParticleOutcome {
     pub clean_flow: FlowOutcome,
-    pub run: CoupledRun,
+    pub run: crate::coupling::run::CoupledRun,
     pub work: WorkReport,
+    /// "native" or "liggghts".
+    pub particle_solver: &'static str,
+    /// LIGGGHTS runs: what the drag exchanges cost.
+    pub exchange: Option<ExchangeStats>,
 }
 
-/// Solve the clean flow, write `out`/sample.json, then run the coupling loop (from its
-/// checkpoint when resuming), writing the records and the particle series into `out` as it
-/// goes. The clean flow is always solved afresh (a cold start: the same bits as the first run)
-/// since the injector and the clean-bed outputs derive from it.
+/// Solve the clean flow (native or OpenFOAM), then run the coupling loop with the native DEM
+/// or LIGGGHTS (its case in `out`/cases/liggghts), from its checkpoint when resuming (native
+/// flow + native DEM only: the external solvers cannot checkpoint). The clean flow is always
+/// solved afresh (a cold start: the same bits as the first run) since the injector and the
+/// clean-bed outputs derive from it.
 pub fn run_particles(
     fluid: &PoreMask,
     flow_plan: &FlowPlan,
@@ -49,19 +56,30 @@ pub fn run_particles(
     out: &Path,
     checkpoints: &CheckpointOptions,
 ) -> Result<ParticleOutcome> {
-    if flow_plan.solver != super::plan::FlowSolverKind::Native {
-        bail!(
-            "particles: coupled runs use the native flow solver for now; set flow.solver: native"
-        );
+    // external solvers' case folders, kept to rerun by hand
+    let cases_dir = &out.join("cases");
+    let native_pair = flow_plan.solver == FlowSolverKind::Native
+        && particles.solver == ParticleSolverKind::Native;
+    if checkpoints.resume && !native_pair {
+        bail!("--resume: checkpoints are written by native flow + native particle runs only");
     }
-    let mut flow_solver = NativeFlow::new(stokes_params(flow_plan, axis), particles.darcy_velocity);
-    let stage = Stage::start(&format!("clean-bed Stokes flow along {axis}"));
+    let mut native_flow: Option<NativeFlow> = None;
+    let mut foam_flow: Option<FoamFlow> = None;
+    let flow_solver: &mut dyn FlowSolver = match flow_plan.solver {
+        FlowSolverKind::Native => native_flow.insert(NativeFlow::new(
+            stokes_params(flow_plan, axis),
+            particles.darcy_velocity,
+        )),
+        FlowSolverKind::OpenFoam => foam_flow.insert(FoamFlow::new(
+            flow_plan.clone(),
+            axis,
+            particles.darcy_velocity,
+            cases_dir.to_path_buf(),
+        )),
+    };
+    let stage = Stage::start(&format!("clean-bed flow along {axis}"));
     let flow = flow_solver.solve(fluid)?;
     stage.finish();
-    let clean_flow = flow_solver
-        .last_field()
-        .map(super::flow_stage::outcome_of_native)
-        .expect("solved");
     let k0 = flow.permeability();
     let length = fluid.dims[axis.index()] as f64 * fluid.voxel_size;
     let porosity = fluid.porosity();
@@ -90,29 +108,65 @@ pub fn run_particles(
         flow_update: particles.flow_update,
         pore_volume_time,
     };
-    let mut solver = NativeParticles::new(
-        particles.dem.clone(),
-        fluid,
-        flow.as_ref(),
-        axis,
-        particles.concentration,
-    )?;
-    let (state, flow) = match checkpoints.restore(axis, &mut flow_solver, &mut solver)? {
+    let mut native: Option<NativeParticles> = None;
+    let mut external: Option<LiggghtsParticles> = None;
+    let solver: &mut dyn ParticleSolver = match particles.solver {
+        ParticleSolverKind::Native => native.insert(NativeParticles::new(
+            particles.dem.clone(),
+            fluid,
+            flow.as_ref(),
+            axis,
+            particles.concentration,
+        )?),
+        ParticleSolverKind::Liggghts => {
+            let mut closed = [true; 3];
+            closed[axis.index()] = false;
+            let setup = LiggghtsSetup {
+                name: name.to_string(),
+                worker_exe: std::env::current_exe().context(
+                    "particles: finding the poretrap executable for the LIGGGHTS worker",
+                )?,
+                case_dir: cases_dir.join("liggghts"),
+                closed,
+                grain_walls: true,
+                journal_until: schedule.interval,
+                library: None,
+            };
+            external.insert(
+                LiggghtsParticles::new(
+                    particles.dem.clone(),
+                    fluid,
+                    flow.as_ref(),
+                    Some((axis, particles.concentration)),
+                    &setup,
+                )
+                .context("particles (LIGGGHTS)")?,
+            )
+        }
+    };
+    let (state, flow) = match checkpoints.restore(axis, flow_solver, solver)? {
         Some(restored) => restored,
         None => (LoopState::start(), flow),
     };
     let intervals_total = (schedule.duration / schedule.interval).ceil().max(1.0) as usize;
     let mut at_boundary = checkpoints.at_boundary(axis, intervals_total, pore_volume_time);
+    let mut no_checkpoints =
+        |_: &LoopState, _: &dyn FlowSolver, _: &dyn ParticleSolver| -> Result<()> { Ok(()) };
+    let boundary: &mut AtBoundary<'_> = if native_pair {
+        &mut at_boundary
+    } else {
+        &mut no_checkpoints
+    };
     let stage = Stage::start("particles");
     // The records are rewritten after every interval (events.csv by the frame writer after the
     // particles advanced, the interval table here), so an interrupted run can be post-processed.
-    let mut frames = FrameWriter::new(&mut solver, out.to_path_buf());
+    let mut frames = FrameWriter::new(solver, out.to_path_buf());
     let mut rows: Vec<IntervalRecord> = Vec::new();
     let mut record_error = None;
     let run = run_loop_from(
         fluid,
         &schedule,
-        &mut flow_solver,
+        flow_solver,
         flow,
         &mut frames,
         state,
@@ -130,12 +184,22 @@ pub fn run_particles(
                 .err();
             }
         },
-        &mut at_boundary,
+        boundary,
     )?;
     if let Some(e) = frames.error().or(record_error) {
         return Err(e.context("writing the records during the run"));
     }
     stage.finish();
+    let exchange = match external {
+        Some(lg) => Some(lg.close().context("particles (LIGGGHTS): closing")?),
+        None => None,
+    };
+    let clean_flow = match (&native_flow, foam_flow.as_mut()) {
+        (Some(n), _) => n.last_field().map(super::flow_stage::outcome_of_native),
+        (None, Some(f)) => f.first.take(),
+        (None, None) => None,
+    }
+    .context("particles: the clean-bed flow is missing")?;
     let work = WorkReport {
         work: run.particle_work,
         particle_steps_per_s_per_thread: run.particle_work.steps_per_s_per_thread(),
@@ -144,6 +208,11 @@ pub fn run_particles(
         clean_flow,
         run,
         work,
+        particle_solver: match particles.solver {
+            ParticleSolverKind::Native => "native",
+            ParticleSolverKind::Liggghts => "liggghts",
+        },
+        exchange,
     })
 }
 

@@ -24,9 +24,17 @@ pub struct Plan {
     pub hpc: crate::hpc::JobResources,
 }
 
+/// Which particle solver.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ParticleSolverKind {
+    Native,
+    Liggghts,
+}
+
 /// Particles and their coupling to the flow.
 #[derive(Clone, Debug)]
 pub struct ParticlePlan {
+    pub solver: ParticleSolverKind,
     /// DEM parameters (fluid properties copied from the flow plan).
     pub dem: crate::native::dem::DemParams,
     /// Injected volume concentration.

@@ -105,9 +105,11 @@ fn merge_results(dir: &Path, filtration: &Filtration) -> Result<()> {
         bail!("{}: expected a JSON object", path.display());
     };
     let mut section = serde_json::to_value(filtration)?;
-    // The particle solver's work is not in the records: keep what the run wrote.
-    if let Some(work) = obj.get("filtration").and_then(|f| f.get("work")).cloned() {
-        section["work"] = work;
+    // What the particle solver spent is not in the records: keep what the run wrote.
+    for key in ["work", "particle_solver", "exchange"] {
+        if let Some(v) = obj.get("filtration").and_then(|f| f.get(key)).cloned() {
+            section[key] = v;
+        }
     }
     obj.insert("filtration".into(), section);
     write_json(&path, &value)

@@ -132,7 +132,7 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
                     &out.join("tables").join("intervals.csv"),
                     intervals_csv(&outcome.run.intervals).as_bytes(),
                 )?;
-                work = Some(outcome.work);
+                work = Some((outcome.work, outcome.particle_solver, outcome.exchange));
                 outcome.clean_flow
             }
         };
@@ -150,10 +150,12 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
     let t = Instant::now();
     // The same code as `poretrap post`: everything about the particles from the records.
     let filtration = match work {
-        Some(work) => {
+        Some((work, particle_solver, exchange)) => {
             let mut f =
                 post_outputs(out, &plan.post).context("post-processing the run's records")?;
             f.work = Some(serde_json::to_value(work)?);
+            f.particle_solver = Some(particle_solver.to_string());
+            f.exchange = exchange.map(serde_json::to_value).transpose()?;
             Some(f)
         }
         None => None,

@@ -84,6 +84,12 @@ pub struct Filtration {
     /// `poretrap post` from the results.json it updates).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub work: Option<serde_json::Value>,
+    /// "native" or "liggghts" (added by the run, like `work`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub particle_solver: Option<String>,
+    /// LIGGGHTS runs: what the drag exchanges cost (added by the run).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub exchange: Option<serde_json::Value>,
 }
 
 #[derive(Clone, Debug, Default, Serialize)]
@@ -406,6 +412,8 @@ pub fn analyse(
             .map(|r| r.permeability_m2 / sample.clean_permeability_m2)
             .unwrap_or(1.0),
         work: None,
+        particle_solver: None,
+        exchange: None,
     };
     Analysis {
         filtration,

@@ -43,7 +43,7 @@ log "cargo test"
 # Examples are benchmarks: built by clippy above, not run here.
 out=$(mktemp)
 set +e
-cargo test --lib --bins --tests 2>&1 | tee "$out"
+cargo test --no-fail-fast --lib --bins --tests 2>&1 | tee "$out"
 status=${PIPESTATUS[0]}
 set -e
 # One closing line for the whole suite, summed over every test binary.

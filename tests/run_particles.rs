@@ -181,14 +181,15 @@ fn check_post_outputs(run: &Path, injected: u64) {
 
 /// `poretrap post` on a copy of the run: the same filtration section; broken records refused.
 fn check_post_command(d: &Path, filtration: &serde_json::Value) {
-    // The solver's work (timings) differs between runs a and b and is not in the records.
-    let mut filtration = filtration.clone();
-    filtration.as_object_mut().unwrap().remove("work");
-    let filtration = &filtration;
+    // What the solver reports about itself (work, timings, its name) is not in the records,
+    // and the work differs between runs a and b.
     let without_work = |mut v: serde_json::Value| {
-        v.as_object_mut().unwrap().remove("work");
+        for key in ["work", "particle_solver", "exchange"] {
+            v.as_object_mut().unwrap().remove(key);
+        }
         v
     };
+    let filtration = &without_work(filtration.clone());
     let (ok, log) = poretrap_parts(d, &["post", "b"]);
     assert!(ok, "{log}");
     let text = std::fs::read_to_string(d.join("b/results.json")).unwrap();
@@ -197,6 +198,7 @@ fn check_post_command(d: &Path, filtration: &serde_json::Value) {
         r["filtration"]["work"].is_object(),
         "post keeps the run's work"
     );
+    assert_eq!(r["filtration"]["particle_solver"], "native");
     assert_eq!(&without_work(r["filtration"].clone()), filtration);
     // An interrupted run has no results.json: post writes one with the same section.
     std::fs::remove_file(d.join("b/results.json")).unwrap();
@@ -204,7 +206,7 @@ fn check_post_command(d: &Path, filtration: &serde_json::Value) {
     assert!(ok, "{log}");
     let text = std::fs::read_to_string(d.join("b/results.json")).unwrap();
     let r: serde_json::Value = serde_json::from_str(&text).unwrap();
-    assert_eq!(&r["filtration"], filtration);
+    assert_eq!(&without_work(r["filtration"].clone()), filtration);
     assert!(
         r["note"].as_str().unwrap().contains("did not finish"),
         "{r}"

@@ -21,18 +21,31 @@ pub(super) fn wall_contact_step(env: &Env, a: f64, m: f64, overlap: f64, vn: f64
     step_from_contact(env, a, m, overlap, vn, 1.0)
 }
 
-/// Largest safe lock-step contact step for one lock particle, by the rule of
-/// [`wall_contact_step`] applied to particle pairs (R* = a/2, m* = m/2, the stiffer case):
-/// ω from the deepest current overlap times (contacts + 1), the Hertz time at the largest
-/// relative speed to a partner (normal approach to the wall) plus a tenth of its own speed.
-pub(super) fn lock_contact_step(env: &Env, b: &Bodies, w: &Work, nbrs: &[u32]) -> f64 {
-    let p = env.p;
+/// What the step rules need to know about a particle's surroundings, in one pass over its wall
+/// and its candidate partners.
+struct Surroundings {
+    /// Deepest current overlap (wall or partner), m, and the number of current contacts.
+    deepest: f64,
+    contacts: usize,
+    /// Smallest gap to the wall or a partner, m (negative when touching).
+    gap: f64,
+    /// Largest relative speed to a partner, or the normal speed at the wall, m/s.
+    relative_speed: f64,
+    /// Largest relative speed to a partner, or the approach speed to the wall, m/s.
+    closing_speed: f64,
+}
+
+fn surroundings(env: &Env, b: &Bodies, w: &Work, nbrs: &[u32]) -> Surroundings {
     let a = b.radius[w.i];
-    let m = mass(p, a);
     let (phi, nw) = env.walls.distance_and_normal(w.x);
-    let mut dmax = (a - phi).max(0.0);
-    let mut ncont = (a > phi) as usize;
-    let mut vrel = dot(w.v, nw).abs();
+    let vn = dot(w.v, nw);
+    let mut s = Surroundings {
+        deepest: (a - phi).max(0.0),
+        contacts: (a > phi) as usize,
+        gap: phi - a,
+        relative_speed: vn.abs(),
+        closing_speed: (-vn).max(0.0),
+    };
     for &j in nbrs {
         let j = j as usize;
         let d = [
@@ -40,46 +53,51 @@ pub(super) fn lock_contact_step(env: &Env, b: &Bodies, w: &Work, nbrs: &[u32]) -
             w.x[1] - b.pos[j][1],
             w.x[2] - b.pos[j][2],
         ];
-        let ov = a + b.radius[j] - norm(d);
-        if ov > 0.0 {
-            ncont += 1;
-            dmax = dmax.max(ov);
+        let gap = norm(d) - a - b.radius[j];
+        if gap < 0.0 {
+            s.contacts += 1;
+            s.deepest = s.deepest.max(-gap);
         }
+        s.gap = s.gap.min(gap);
         let vj = b.vel[j];
-        vrel = vrel.max(norm([w.v[0] - vj[0], w.v[1] - vj[1], w.v[2] - vj[2]]));
+        let dv = norm([w.v[0] - vj[0], w.v[1] - vj[1], w.v[2] - vj[2]]);
+        s.relative_speed = s.relative_speed.max(dv);
+        s.closing_speed = s.closing_speed.max(dv);
     }
-    vrel += 0.1 * norm(w.v);
-    // Pair of equal spheres: R* = a/2, m* = m/2; every current contact stiffens the mode.
-    step_from_contact(env, 0.5 * a, 0.5 * m, dmax, vrel, (ncont + 1) as f64)
+    s
 }
 
-/// Step of a lock particle for its group: [`lock_contact_step`] while it touches something;
+/// The contact rule of [`wall_contact_step`] applied to particle pairs (R* = a/2, m* = m/2, the
+/// stiffer case): ω from the deepest current overlap times (contacts + 1), the Hertz time at
+/// the largest relative speed to a partner (normal speed at the wall) plus a tenth of its own
+/// speed.
+fn pair_contact_step(env: &Env, a: f64, w: &Work, s: &Surroundings) -> f64 {
+    let m = mass(env.p, a);
+    let v = s.relative_speed + 0.1 * norm(w.v);
+    // Pair of equal spheres: R* = a/2, m* = m/2; every current contact stiffens the mode.
+    step_from_contact(env, 0.5 * a, 0.5 * m, s.deepest, v, (s.contacts + 1) as f64)
+}
+
+/// Largest safe contact step for a particle touching partners (and maybe the wall): the pair
+/// rule of [`pair_contact_step`].
+pub(super) fn lock_contact_step(env: &Env, b: &Bodies, w: &Work, nbrs: &[u32]) -> f64 {
+    let s = surroundings(env, b, w, nbrs);
+    pair_contact_step(env, b.radius[w.i], w, &s)
+}
+
+/// Step of a lock particle for its group: the pair contact rule while it touches something;
 /// while it touches nothing, long enough to close half its smallest gap (to the wall or a
 /// partner) at its closing speed (largest relative speed to a partner, or its approach to the
 /// wall, plus a quarter of its own speed), so two particles drifting side by side take long
 /// drag-exact steps and an approach slows geometrically down to the contact step.
 pub(super) fn lock_step(env: &Env, b: &Bodies, w: &Work, nbrs: &[u32]) -> f64 {
-    let contact = lock_contact_step(env, b, w, nbrs);
-    let a = b.radius[w.i];
-    let (phi, nw) = env.walls.distance_and_normal(w.x);
-    let mut gap = phi - a;
-    let mut closing = (-dot(w.v, nw)).max(0.0);
-    for &j in nbrs {
-        let j = j as usize;
-        let d = [
-            w.x[0] - b.pos[j][0],
-            w.x[1] - b.pos[j][1],
-            w.x[2] - b.pos[j][2],
-        ];
-        gap = gap.min(norm(d) - a - b.radius[j]);
-        let vj = b.vel[j];
-        closing = closing.max(norm([w.v[0] - vj[0], w.v[1] - vj[1], w.v[2] - vj[2]]));
-    }
-    if gap <= 0.0 {
+    let s = surroundings(env, b, w, nbrs);
+    let contact = pair_contact_step(env, b.radius[w.i], w, &s);
+    if s.gap <= 0.0 {
         return contact;
     }
-    let s = closing + 0.25 * norm(w.v) + 1e-300;
-    contact.max(0.5 * gap / s)
+    let speed = s.closing_speed + 0.25 * norm(w.v) + 1e-300;
+    contact.max(0.5 * s.gap / speed)
 }
 
 /// The shared rule: min(0.2 / ω, t_H(v) / 50) clamped to [δt, 32 δt], for a contact of

@@ -70,6 +70,18 @@ impl ParticleWork {
     }
 }
 
+impl Balance {
+    /// The counts of a particle set (native DEM, or the native mirror of an external one).
+    pub fn of(set: &crate::native::dem::ParticleSet) -> Self {
+        Balance {
+            injected: set.injected,
+            exited: set.exited,
+            retained: set.retained(),
+            in_flight: set.in_flight(),
+        }
+    }
+}
+
 /// A particle solver the loop advances interval by interval.
 pub trait ParticleSolver {
     /// Advance `duration` s in `flow` bounded by `walls`, injecting at the inlet; fate events

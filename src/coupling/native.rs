@@ -208,10 +208,7 @@ impl ParticleSolver for NativeParticles {
     }
 
     fn retained(&self) -> Vec<([f64; 3], f64)> {
-        (0..self.set.len())
-            .filter(|&i| matches!(self.set.state[i], ParticleState::Retained { .. }))
-            .map(|i| (self.set.position[i], self.set.radius[i]))
-            .collect()
+        self.set.retained_spheres()
     }
 
     fn snapshot(&self) -> Vec<ParticleSnapshot> {
@@ -230,12 +227,7 @@ impl ParticleSolver for NativeParticles {
     }
 
     fn balance(&self) -> Balance {
-        Balance {
-            injected: self.set.injected,
-            exited: self.set.exited,
-            retained: self.set.retained(),
-            in_flight: self.set.in_flight(),
-        }
+        Balance::of(&self.set)
     }
 
     fn work(&self) -> ParticleWork {

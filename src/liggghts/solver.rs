@@ -624,18 +624,10 @@ impl ParticleSolver for LiggghtsParticles {
     }
 
     fn retained(&self) -> Vec<([f64; 3], f64)> {
-        (0..self.set.len())
-            .filter(|&i| self.set.is_retained(i))
-            .map(|i| (self.set.position[i], self.set.radius[i]))
-            .collect()
+        self.set.retained_spheres()
     }
 
     fn balance(&self) -> Balance {
-        Balance {
-            injected: self.set.injected,
-            exited: self.set.exited,
-            retained: self.set.retained(),
-            in_flight: self.set.in_flight(),
-        }
+        Balance::of(&self.set)
     }
 }

@@ -103,6 +103,16 @@ impl<'a> FrameWriter<'a> {
     }
 }
 
+impl FrameWriter<'_> {
+    /// events.csv from the whole event record so far.
+    fn write_events(&self, events: &[ParticleEvent]) -> Result<()> {
+        write_atomic(
+            &self.out.join("events.csv"),
+            super::particle_stage::events_csv(events).as_bytes(),
+        )
+    }
+}
+
 impl ParticleSolver for FrameWriter<'_> {
     fn advance(
         &mut self,
@@ -114,12 +124,9 @@ impl ParticleSolver for FrameWriter<'_> {
         self.inner.advance(flow, walls, duration, events)?;
         self.time += duration;
         let particles = self.inner.snapshot();
-        let written = self.write_frame(&particles).and_then(|_| {
-            write_atomic(
-                &self.out.join("events.csv"),
-                super::particle_stage::events_csv(events).as_bytes(),
-            )
-        });
+        let written = self
+            .write_frame(&particles)
+            .and_then(|_| self.write_events(events));
         if let Err(e) = written {
             let message = format!("{e:#}");
             self.error = Some(e);
@@ -128,7 +135,11 @@ impl ParticleSolver for FrameWriter<'_> {
         Ok(())
     }
     fn flow_changed(&mut self, flow: &dyn SolvedFlow, events: &mut Vec<ParticleEvent>) {
-        self.inner.flow_changed(flow, events)
+        self.inner.flow_changed(flow, events);
+        // releases happen here, after the interval's frame: the record must show them too
+        if let Err(e) = self.write_events(events) {
+            self.error.get_or_insert(e);
+        }
     }
     fn retained(&self) -> Vec<([f64; 3], f64)> {
         self.inner.retained()

@@ -16,6 +16,7 @@ use crate::geom::Axis;
 use crate::image::voxel::PoreMask;
 use crate::liggghts::{ExchangeStats, LiggghtsParticles, LiggghtsSetup};
 use crate::native::dem::{EventKind, Mechanism, ParticleEvent};
+use crate::post::records::FateRecord;
 use crate::post::sample::SampleInfo;
 use crate::progress::Stage;
 use anyhow::{bail, Context, Result};
@@ -161,7 +162,8 @@ pub fn run_particles(
     // The records are rewritten after every interval (events.csv by the frame writer after the
     // particles advanced, the interval table here), so an interrupted run can be post-processed.
     let mut frames = FrameWriter::new(solver, out.to_path_buf());
-    let mut rows: Vec<IntervalRecord> = Vec::new();
+    // a resumed run's table starts with the intervals of its checkpoint
+    let mut rows: Vec<IntervalRecord> = state.intervals.clone();
     let mut record_error = None;
     let run = run_loop_from(
         fluid,
@@ -216,32 +218,17 @@ pub fn run_particles(
     })
 }
 
-/// What finally happened to a particle.
-#[derive(Clone, Copy, Debug)]
-pub enum Fate {
-    InFlight,
-    Exited {
-        time: f64,
-        position: [f64; 3],
-    },
-    Retained {
-        time: f64,
-        position: [f64; 3],
-        mechanism: Mechanism,
-    },
-}
-
-/// Per particle id: (diameter, injection time, final fate), from the event record.
-pub fn final_fates(events: &[ParticleEvent]) -> std::collections::BTreeMap<u64, Fate> {
+/// Per particle id: its final fate (the type `post::records` reads back), from the event record.
+pub fn final_fates(events: &[ParticleEvent]) -> std::collections::BTreeMap<u64, FateRecord> {
     let mut fates = std::collections::BTreeMap::new();
     for e in events {
         let fate = match e.kind {
-            EventKind::Injected | EventKind::Released => Fate::InFlight,
-            EventKind::Exited => Fate::Exited {
+            EventKind::Injected | EventKind::Released => FateRecord::InFlight,
+            EventKind::Exited => FateRecord::Exited {
                 time: e.time,
                 position: e.position,
             },
-            EventKind::Retained(mechanism) => Fate::Retained {
+            EventKind::Retained(mechanism) => FateRecord::Retained {
                 time: e.time,
                 position: e.position,
                 mechanism,
@@ -264,8 +251,10 @@ pub fn events_csv(events: &[ParticleEvent]) -> String {
     let mut csv = String::from("id,diameter_m,injected_s,fate,fate_s,x_m,y_m,z_m,mechanism\n");
     for (id, (d, t0)) in &injected {
         let (fate, t, p, m) = match fates.get(id) {
-            Some(Fate::Exited { time, position }) => ("exited", Some(*time), Some(*position), ""),
-            Some(Fate::Retained {
+            Some(FateRecord::Exited { time, position }) => {
+                ("exited", Some(*time), Some(*position), "")
+            }
+            Some(FateRecord::Retained {
                 time,
                 position,
                 mechanism,

@@ -5,7 +5,7 @@ use super::checkpoint::{sha256_hex, CheckpointOptions};
 use super::flow_stage::{solve_flow, FlowOutcome, FlowSummary, Permeability};
 use super::load::load_pore_mask;
 use super::output::{write_atomic, write_json};
-use super::particle_stage::{events_csv, intervals_csv, run_particles};
+use super::particle_stage::run_particles;
 use super::plan::Plan;
 use super::post_stage::post_outputs;
 use super::provenance::{hash_file, host_name, Provenance};
@@ -123,15 +123,8 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
                     out,
                     &checkpoints,
                 )?;
+                // events.csv and tables/intervals.csv were written as the run went
                 timings.particles += t.elapsed().as_secs_f64();
-                write_atomic(
-                    &out.join("events.csv"),
-                    events_csv(&outcome.run.events).as_bytes(),
-                )?;
-                write_atomic(
-                    &out.join("tables").join("intervals.csv"),
-                    intervals_csv(&outcome.run.intervals).as_bytes(),
-                )?;
                 work = Some((outcome.work, outcome.particle_solver, outcome.exchange));
                 outcome.clean_flow
             }

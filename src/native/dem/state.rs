@@ -180,6 +180,14 @@ impl ParticleSet {
     }
 
     /// Number of retained particles.
+    /// Centres (m) and radii (m) of the retained particles.
+    pub fn retained_spheres(&self) -> Vec<([f64; 3], f64)> {
+        (0..self.len())
+            .filter(|&i| self.is_retained(i))
+            .map(|i| (self.position[i], self.radius[i]))
+            .collect()
+    }
+
     pub fn retained(&self) -> u64 {
         self.state
             .iter()

@@ -15,13 +15,17 @@ cargo build --release --quiet
 work=$(mktemp -d /tmp/poretrap-bench-straining.XXXXXX)
 cp target/release/poretrap "$work/poretrap"
 berea="${PORETRAP_SHARED_DATA:-$PWD/../shared/data}/berea/berea_200_crop.raw.gz"
-# Percolation diameter along x and connected pore volume of the crop (poretrap inspect, issue 2):
-d_perc_um=20.84
-pore_volume_m3=$(python3 -c "print(0.19774 * (200 * 5.345e-6) ** 3)")
+# Percolation diameter along x and connected pore volume of the crop, from poretrap inspect.
+read -r d_perc_um pore_volume_m3 < <("$work/poretrap" inspect "$berea" --dims 200,200,200 \
+  --voxel-size "5.345 um" --pore-label 0 --json | python3 -c "import json, sys
+r = json.load(sys.stdin)
+print(1e6 * r['percolation_diameter_m']['x'],
+      r['connected_porosity_by_axis']['x'] * (200 * r['voxel_size_m']) ** 3)")
+echo "percolation diameter along x: $d_perc_um um; connected pore volume $pore_volume_m3 m3"
 printf '%-6s %8s %8s %7s %8s %9s %8s %14s %9s %9s %11s %8s\n' ratio d_um injected exited retained \
   in_flight fraction "± (1 s.e.)" straining bridging deposition wall_s
 for r in $ratios; do
-  d=$(python3 -c "print(round($r * $d_perc_um, 3))")
+  d=$(python3 -c "print(round($r * $d_perc_um, 2))")
   c=$(python3 -c "import math; print(f'{100 * $n * math.pi / 6 * ($d * 1e-6) ** 3 / $pore_volume_m3:.6g}')")
   cat > "$work/m_$r.yaml" <<YAML
 version: 1

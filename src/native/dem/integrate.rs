@@ -5,6 +5,7 @@ use super::capture;
 use super::contact::ContactLaw;
 use super::drag;
 use super::params::DemParams;
+use super::rolling;
 use super::state::{Mechanism, Spring, WALL};
 use super::stepsize::wall_contact_step;
 use super::walls::WallField;
@@ -68,6 +69,10 @@ pub(super) struct Work {
     pub contact_steps: u64,
     /// Contact steps in which the particle actually touched something.
     pub touching_steps: u64,
+    /// Quasi-static steps of an enduring wall contact (`rolling::glide_advance`).
+    pub glide_steps: u64,
+    /// The current lock sub-step is a quasi-static one (set by the group's step choice).
+    pub gliding: bool,
     pub max_overlap: f64,
     pub x0: [f64; 3],
     pub reach: f64,
@@ -123,7 +128,7 @@ pub(super) fn drift(p: &DemParams, a: f64, u: [f64; 3], f: f64) -> [f64; 3] {
 }
 
 #[inline(always)]
-fn faxen(p: &DemParams, a: f64, phi: f64) -> f64 {
+pub(super) fn faxen(p: &DemParams, a: f64, phi: f64) -> f64 {
     if p.faxen {
         drag::faxen_factor(a, phi)
     } else {
@@ -159,6 +164,15 @@ fn exact_step(
     let tau_r = 0.4 * m * a * a / rot;
     let ww = [tc[0] / rot, tc[1] / rot, tc[2] / rot];
     drag::exact_spin(&mut w.om, ww, (-h / tau_r).exp());
+}
+
+/// An exact drag step of `h` without contact forces (centre distance `phi` to the wall).
+pub(super) fn drag_step(env: &Env, w: &mut Work, a: f64, phi: f64, h: f64) {
+    let m = mass(env.p, a);
+    exact_step(env, w, a, m, phi, [0.0; 3], [0.0; 3], h);
+    w.springs.clear();
+    w.f_prev = None;
+    w.wall_at = None;
 }
 
 /// Velocity half of a contact step: exact drag relaxation of v and ω over `h` with the contact
@@ -446,6 +460,16 @@ pub(super) fn solo_steps(env: &Env, b: &Bodies, w: &mut Work, nbrs: &[u32], h_to
             w.springs.clear();
             w.slow_time = 0.0;
             w.f_prev = None;
+        } else if let Some(hq) = rolling::glide_plan(env, b, w, nbrs, phi, nw, rem) {
+            // an enduring wall contact, rolling or sliding: one quasi-static step
+            h = hq;
+            rolling::glide_advance(env, b, w, h);
+            w.touching_steps += 1;
+            w.glide_steps += 1;
+            if capture_check(env, b, w, nbrs, true, h, t + h) {
+                w.steps += 1;
+                return;
+            }
         } else {
             h = if nbrs.is_empty() {
                 rem.min(wall_contact_step(
@@ -511,6 +535,31 @@ pub(super) fn lock_force_kick(
     w.steps += 1;
     w.contact_steps += 1;
     capture_check(env, b, w, nbrs, touching, h, t_local + h);
+    let dx = [w.x[0] - w.x0[0], w.x[1] - w.x0[1], w.x[2] - w.x0[2]];
+    if dot(dx, dx) > w.reach * w.reach {
+        w.violated = true;
+    }
+}
+
+/// Lock-step sub-step of a member in an enduring wall contact (planned by
+/// `rolling::glide_plan` when the group chose its step), phase 1: the quasi-static step.
+pub(super) fn lock_glide(env: &Env, b: &Bodies, w: &mut Work, h: f64) {
+    rolling::glide_advance(env, b, w, h);
+}
+
+/// Phase 2 of a quasi-static lock sub-step: counts, capture test, reach check.
+pub(super) fn lock_glide_finish(
+    env: &Env,
+    b: &Bodies,
+    w: &mut Work,
+    nbrs: &[u32],
+    h: f64,
+    t_local: f64,
+) {
+    w.steps += 1;
+    w.touching_steps += 1;
+    w.glide_steps += 1;
+    capture_check(env, b, w, nbrs, true, h, t_local + h);
     let dx = [w.x[0] - w.x0[0], w.x[1] - w.x0[1], w.x[2] - w.x0[2]];
     if dot(dx, dx) > w.reach * w.reach {
         w.violated = true;

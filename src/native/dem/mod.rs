@@ -9,7 +9,9 @@
 //! the flow (and capped at `max_substeps` contact steps); a particle nothing can touch within H
 //! takes one exact drag step; a particle near a wall or resting obstacle is advanced alone with
 //! adaptive steps (long drag steps while the gap allows, contact steps while touching, sized by
-//! the contact itself: a few δt for gentle rolling contacts, δt for impacts); only moving
+//! the contact itself: a few δt for gentle contacts, δt for impacts; a particle pressed onto a
+//! grain by the drag rolls or slides at its quasi-static steady state with steps set by the
+//! flow and the wall's shape, see `rolling.rs`); only moving
 //! particles that may touch each other are sub-cycled together; retained particles are frozen
 //! until `Dem::release_check` finds the flow around them changed.
 //!
@@ -26,6 +28,7 @@ mod error;
 mod inject;
 mod integrate;
 mod params;
+mod rolling;
 mod scene;
 mod state;
 mod step;
@@ -48,6 +51,7 @@ pub use drag::{
 pub use error::DemError;
 pub use inject::{Injector, InjectorProgress};
 pub use params::{CaptureParams, ContactModel, DemParams, Scheme, SizeDistribution};
+pub use rolling::{steady_glide, Glide};
 pub use scene::{scene_numbers, Choice, SceneInputs, SceneNumbers};
 pub use state::{EventKind, Mechanism, ParticleEvent, ParticleSet, ParticleState, Spring, WALL};
 pub use step::{Dem, StepStats};

@@ -203,8 +203,17 @@ pub struct DemParams {
     pub capture: CaptureParams,
     /// Adaptive (default) or the fixed-global-step reference.
     pub scheme: Scheme,
+    /// Advance enduring wall contacts (a particle pressed onto a grain, rolling or sliding) at
+    /// their quasi-static steady state with steps set by the flow and the wall's shape, instead
+    /// of resolving the contact oscillation (`rolling.rs`). Adaptive scheme only. Default true.
+    #[serde(default = "quasi_static_default")]
+    pub quasi_static_contacts: bool,
     /// Seed of the injector's random numbers. Default 1.
     pub seed: u64,
+}
+
+fn quasi_static_default() -> bool {
+    true
 }
 
 impl Default for DemParams {
@@ -229,6 +238,7 @@ impl Default for DemParams {
             impact_speed: 1e-3,
             capture: CaptureParams::default(),
             scheme: Scheme::Adaptive,
+            quasi_static_contacts: true,
             seed: 1,
         }
     }

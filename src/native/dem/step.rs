@@ -27,6 +27,7 @@ use super::error::DemError;
 use super::inject::Injector;
 use super::integrate::{self, norm, Bodies, Env, Work};
 use super::params::{DemParams, Scheme};
+use super::rolling;
 use super::state::{EventKind, ParticleEvent, ParticleSet, ParticleState};
 use super::stepsize;
 use super::walls::WallField;
@@ -42,6 +43,8 @@ pub struct StepStats {
     pub contact_particle_steps: u64,
     /// Of those, steps in which the particle touched a wall or another particle.
     pub touching_particle_steps: u64,
+    /// Of the touching steps, quasi-static steps of enduring wall contacts (`rolling.rs`).
+    pub glide_particle_steps: u64,
     pub macro_steps: u64,
     /// Lock-step contact sub-steps (each over the whole lock group).
     pub lock_substeps: u64,
@@ -503,6 +506,7 @@ impl Dem {
             st.particle_steps += w.steps;
             st.contact_particle_steps += w.contact_steps;
             st.touching_particle_steps += w.touching_steps;
+            st.glide_particle_steps += w.glide_steps;
             st.max_overlap_ratio = st.max_overlap_ratio.max(w.max_overlap);
             if w.violated && self.mode[i] != Mode::Lock {
                 st.reach_violations += 1;
@@ -607,11 +611,18 @@ impl LockGroup<'_, '_> {
                 if self.fixed {
                     env.dt
                 } else {
-                    items
-                        .iter()
-                        .filter(|w| w.retained.is_none())
-                        .map(|w| stepsize::lock_step(env, &b, w, &nbrs[w.i]))
-                        .fold(f64::INFINITY, f64::min)
+                    // members in an enduring wall contact may glide (rolling.rs): their step is
+                    // set by the path and their gaps; the others by `stepsize::lock_step`
+                    let mut step = f64::INFINITY;
+                    for w in items.iter_mut().filter(|w| w.retained.is_none()) {
+                        let (phi, nw) = env.walls.distance_and_normal(w.x);
+                        let glide = rolling::glide_plan(env, &b, w, &nbrs[w.i], phi, nw, h - t);
+                        w.gliding = glide.is_some();
+                        step = step.min(
+                            glide.unwrap_or_else(|| stepsize::lock_step(env, &b, w, &nbrs[w.i])),
+                        );
+                    }
+                    step
                 }
             };
             if !step.is_finite() {
@@ -634,10 +645,17 @@ impl LockGroup<'_, '_> {
                         if w.retained.is_some() {
                             return;
                         }
-                        if phase == 0 {
-                            integrate::lock_kick_drift(env, &b, w, &nbrs[w.i], hs, refresh);
-                        } else {
-                            integrate::lock_force_kick(env, &b, w, &nbrs[w.i], hs, t_local);
+                        match (phase, w.gliding) {
+                            (0, false) => {
+                                integrate::lock_kick_drift(env, &b, w, &nbrs[w.i], hs, refresh)
+                            }
+                            (0, true) => integrate::lock_glide(env, &b, w, hs),
+                            (_, false) => {
+                                integrate::lock_force_kick(env, &b, w, &nbrs[w.i], hs, t_local)
+                            }
+                            (_, true) => {
+                                integrate::lock_glide_finish(env, &b, w, &nbrs[w.i], hs, t_local)
+                            }
                         }
                     };
                     if items.len() >= LOCK_PARALLEL_MIN {

@@ -4,6 +4,7 @@ mod capture;
 mod geometry;
 mod hard;
 mod physics;
+mod rolling;
 
 use super::*;
 use crate::image::voxel::PoreMask;

@@ -71,8 +71,12 @@ pub(super) struct Work {
     pub touching_steps: u64,
     /// Quasi-static steps of an enduring wall contact (`rolling::glide_advance`).
     pub glide_steps: u64,
-    /// The current lock sub-step is a quasi-static one (set by the group's step choice).
+    /// The current lock sub-step is a quasi-static one (set by the group's step choice): alone
+    /// on the wall (`rolling.rs`) or as a member of a cluster (`cluster_glide.rs`).
     pub gliding: bool,
+    pub in_cluster: bool,
+    /// Sub-cycle time before which no cluster plan is tried again after one failed, s.
+    pub next_cluster_try: f64,
     pub max_overlap: f64,
     pub x0: [f64; 3],
     pub reach: f64,
@@ -470,6 +474,16 @@ pub(super) fn solo_steps(env: &Env, b: &Bodies, w: &mut Work, nbrs: &[u32], h_to
                 w.steps += 1;
                 return;
             }
+        } else if let Some(plan) = solo_cluster_plan(env, b, w, nbrs, t, rem) {
+            // resting on retained particles (and maybe the wall), carried along: quasi-static
+            h = plan.h;
+            super::cluster_glide::advance(env, b, std::slice::from_mut(w), &plan, h);
+            w.touching_steps += 1;
+            w.glide_steps += 1;
+            if capture_check(env, b, w, nbrs, true, h, t + h) {
+                w.steps += 1;
+                return;
+            }
         } else {
             h = if nbrs.is_empty() {
                 rem.min(wall_contact_step(
@@ -499,6 +513,26 @@ pub(super) fn solo_steps(env: &Env, b: &Bodies, w: &mut Work, nbrs: &[u32], h_to
             w.violated = true;
         }
     }
+}
+
+/// A quasi-static step for a solo particle touching resting particles, when one is due
+/// (after a failed try, the next waits `CLUSTER_RETRY_STEPS` δt of the local time `t`).
+fn solo_cluster_plan(
+    env: &Env,
+    b: &Bodies,
+    w: &mut Work,
+    nbrs: &[u32],
+    t: f64,
+    rem: f64,
+) -> Option<super::cluster_glide::ClusterPlan> {
+    if nbrs.is_empty() || w.next_cluster_try > t || !env.p.quasi_static_contacts {
+        return None;
+    }
+    let plan = super::cluster_glide::plan(env, b, std::slice::from_ref(w), &[0], &[nbrs], rem);
+    if plan.is_none() {
+        w.next_cluster_try = t + super::cluster_glide::RETRY_STEPS * env.dt;
+    }
+    plan
 }
 
 /// Lock-step contact sub-step, phase 1 (all lock particles, then positions are shared).

@@ -22,6 +22,7 @@
 
 mod capture;
 mod cells;
+mod cluster_glide;
 mod contact;
 mod drag;
 mod error;

@@ -22,6 +22,7 @@
 
 use super::capture;
 use super::cells::CellList;
+use super::cluster_glide;
 use super::contact::{self, ContactLaw};
 use super::error::DemError;
 use super::inject::Injector;
@@ -79,6 +80,10 @@ const PAIR_FLOW_MARGIN: f64 = 0.1;
 /// about a microsecond, less than waking the pool twice per sub-step (measured on the quickstart
 /// scene: with a threshold of 64 a third of the run was spent in futex waits).
 const LOCK_PARALLEL_MIN: usize = 512;
+
+/// A lock group plans its touching clusters for a quasi-static step (cluster_glide.rs) only
+/// when its other members allow a sub-step of at least this many contact steps δt.
+const CLUSTER_MIN_STEPS: f64 = 8.0;
 
 #[inline(always)]
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -603,6 +608,9 @@ impl LockGroup<'_, '_> {
             .map(|w| nbrs[w.i].iter().any(|&j| !frozen[j as usize]))
             .collect();
         let mut t = 0.0;
+        let mut clusters: Vec<cluster_glide::ClusterPlan> = Vec::new();
+        let slot: std::collections::HashMap<usize, usize> =
+            items.iter().enumerate().map(|(k, w)| (w.i, k)).collect();
         let mut next_refresh = h / 8.0;
         let mut first = true;
         while t < h * (1.0 - 1e-12) {
@@ -611,16 +619,65 @@ impl LockGroup<'_, '_> {
                 if self.fixed {
                     env.dt
                 } else {
-                    // members in an enduring wall contact may glide (rolling.rs): their step is
-                    // set by the path and their gaps; the others by `stepsize::lock_step`
+                    // clusters of members touching each other or resting particles, and
+                    // members alone on the wall, may glide (cluster_glide.rs, rolling.rs):
+                    // their step is set by the path and their gaps; the others by
+                    // `stepsize::lock_step`. Clusters are planned only when the rest of the
+                    // group leaves room for a step worth gliding.
                     let mut step = f64::INFINITY;
-                    for w in items.iter_mut().filter(|w| w.retained.is_none()) {
+                    clusters.clear();
+                    let touching = touching_clusters(items, nbrs, &b, &slot);
+                    for w in items.iter_mut() {
+                        w.gliding = false;
+                        w.in_cluster = false;
+                    }
+                    for members in &touching {
+                        for &m in members {
+                            items[m].in_cluster = true;
+                        }
+                    }
+                    for w in items
+                        .iter_mut()
+                        .filter(|w| w.retained.is_none() && !w.in_cluster)
+                    {
                         let (phi, nw) = env.walls.distance_and_normal(w.x);
                         let glide = rolling::glide_plan(env, &b, w, &nbrs[w.i], phi, nw, h - t);
                         w.gliding = glide.is_some();
                         step = step.min(
                             glide.unwrap_or_else(|| stepsize::lock_step(env, &b, w, &nbrs[w.i])),
                         );
+                    }
+                    for members in touching {
+                        let due = members.iter().all(|&m| items[m].next_cluster_try <= t);
+                        let plan = if due && step >= CLUSTER_MIN_STEPS * env.dt {
+                            let lists: Vec<&[u32]> = members
+                                .iter()
+                                .map(|&m| nbrs[items[m].i].as_slice())
+                                .collect();
+                            cluster_glide::plan(env, &b, items, &members, &lists, h - t)
+                        } else {
+                            None
+                        };
+                        match plan {
+                            Some(plan) => {
+                                for &m in &plan.members {
+                                    items[m].gliding = true;
+                                }
+                                step = step.min(plan.h);
+                                clusters.push(plan);
+                            }
+                            None => {
+                                for &m in &members {
+                                    let w = &mut items[m];
+                                    w.in_cluster = false;
+                                    if due {
+                                        w.next_cluster_try =
+                                            t + cluster_glide::RETRY_STEPS * env.dt;
+                                    }
+                                    step = step.min(stepsize::lock_step(env, &b, w, &nbrs[w.i]));
+                                }
+                            }
+                        }
                     }
                     step
                 }
@@ -646,6 +703,7 @@ impl LockGroup<'_, '_> {
                             return;
                         }
                         match (phase, w.gliding) {
+                            (0, true) if w.in_cluster => {}
                             (0, false) => {
                                 integrate::lock_kick_drift(env, &b, w, &nbrs[w.i], hs, refresh)
                             }
@@ -662,6 +720,11 @@ impl LockGroup<'_, '_> {
                         items.par_iter_mut().with_min_len(16).for_each(kernel);
                     } else {
                         items.iter_mut().for_each(kernel);
+                    }
+                    if phase == 0 {
+                        for plan in &clusters {
+                            cluster_glide::advance(env, &b, items, plan, hs);
+                        }
                     }
                 }
                 for (w, &sh) in items.iter().zip(&shared) {
@@ -688,4 +751,59 @@ impl LockGroup<'_, '_> {
         }
         h
     }
+}
+
+/// Item indices of the clusters of a lock group: members (not retained) that touch each other
+/// now, joined into connected groups, and members that touch a resting particle; members that
+/// touch nothing or only the wall are left out (`rolling.rs` handles the latter).
+fn touching_clusters(
+    items: &[Work],
+    nbrs: &[Vec<u32>],
+    b: &Bodies,
+    slot: &std::collections::HashMap<usize, usize>,
+) -> Vec<Vec<usize>> {
+    let mut parent: Vec<usize> = (0..items.len()).collect();
+    let mut wanted = vec![false; items.len()];
+    fn root(parent: &mut [usize], mut k: usize) -> usize {
+        while parent[k] != k {
+            parent[k] = parent[parent[k]];
+            k = parent[k];
+        }
+        k
+    }
+    for (k, w) in items.iter().enumerate() {
+        if w.retained.is_some() {
+            continue;
+        }
+        let a = b.radius[w.i];
+        for &j in &nbrs[w.i] {
+            let j = j as usize;
+            let partner = slot
+                .get(&j)
+                .copied()
+                .filter(|&l| items[l].retained.is_none());
+            let xj = match partner {
+                Some(l) => items[l].x,
+                None => b.pos[j],
+            };
+            if norm(sub(w.x, xj)) >= a + b.radius[j] {
+                continue;
+            }
+            wanted[k] = true;
+            if let Some(l) = partner {
+                let (r1, r2) = (root(&mut parent, k), root(&mut parent, l));
+                if r1 != r2 {
+                    parent[r1.max(r2)] = r1.min(r2);
+                }
+            }
+        }
+    }
+    let mut by_root: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
+    for k in 0..items.len() {
+        if wanted[k] {
+            let r = root(&mut parent, k);
+            by_root.entry(r).or_default().push(k);
+        }
+    }
+    by_root.into_values().collect()
 }

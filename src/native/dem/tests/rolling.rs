@@ -94,3 +94,71 @@ fn sliding_on_a_floor_matches_the_resolved_contact() {
     assert!((dx_q / dx_r - 1.0).abs() < 0.01);
     assert!(s_q.particle_steps * 10 < s_r.particle_steps);
 }
+
+/// A 10 µm sphere pushed by a uniform flow onto a retained one, 20 % off the line of centres
+/// (no gravity, no walls within reach): it rolls around the resting sphere. Returns the final
+/// position and the stats.
+fn around_a_resting_sphere(quasi_static: bool, t: f64) -> ([f64; 3], StepStats) {
+    let p = DemParams {
+        gravity: [0.0; 3],
+        quasi_static_contacts: quasi_static,
+        capture: CaptureParams {
+            enabled: false,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let a = 5e-6;
+    let walls = WallField::from_mask(&open_box([40, 40, 40], 2e-6)).unwrap();
+    let mut set = ParticleSet::new();
+    let c = [40e-6; 3];
+    set.push(c, [0.0; 3], a);
+    set.state[0] = ParticleState::Retained {
+        mechanism: Mechanism::Deposition,
+        time: 0.0,
+    };
+    set.push([c[0] - 2.0 * a - 0.2e-6, c[1] + 0.2 * a, c[2]], [0.0; 3], a);
+    let mut dem = Dem::new(p).unwrap();
+    let s = dem.advance(
+        &mut set,
+        &Uniform([1e-4, 0.0, 0.0]),
+        &walls,
+        t,
+        &mut Vec::new(),
+    );
+    (set.position[1], s)
+}
+
+#[test]
+fn rolling_around_a_resting_sphere_matches_the_resolved_contact() {
+    let t = 0.1;
+    let (x_q, s_q) = around_a_resting_sphere(true, t);
+    let (x_r, s_r) = around_a_resting_sphere(false, t);
+    let c = [40e-6; 3];
+    let dist = |x: [f64; 3]| norm3(sub3(x, c));
+    let moved = norm3(sub3(x_r, [40e-6 - 10.2e-6, 41e-6, 40e-6]));
+    let diff = norm3(sub3(x_q, x_r));
+    eprintln!(
+        "around a sphere: quasi-static {x_q:?}, resolved {x_r:?}; centre distances {:.6e} / \
+         {:.6e}; path {moved:.3e} m, difference {diff:.3e} m; steps {} (glide {}) vs {}",
+        dist(x_q),
+        dist(x_r),
+        s_q.particle_steps,
+        s_q.glide_particle_steps,
+        s_r.particle_steps
+    );
+    // it went round: moved by more than a tenth of its radius, sideways away from the line
+    // of centres (the sine of the angle to the flow grew from 0.1 to over 0.15)
+    assert!(moved > 0.5e-6);
+    assert!((x_r[1] - c[1]) / dist(x_r) > 0.15);
+    assert!(diff < 0.01 * moved);
+    assert!(s_q.glide_particle_steps > 0);
+    assert!(s_q.particle_steps * 10 < s_r.particle_steps);
+}
+
+fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn norm3(a: [f64; 3]) -> f64 {
+    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}

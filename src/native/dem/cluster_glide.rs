@@ -1,0 +1,695 @@
+//! Clusters in enduring contact advanced quasi-statically: particles that touch each other
+//! (and maybe the wall and resting particles) and are carried along together by the drag, with
+//! steps set by the flow and the geometry instead of the contact oscillation. It generalises
+//! `rolling.rs` (one particle on the wall, in closed form) to any set of contacts.
+//!
+//! In an enduring contact the oscillation of the contact springs (period ~1 µs) is long damped
+//! out and the particles' inertia (St ≪ 1) does not matter: each member k moves at the velocity
+//! where drag, contact forces and friction balance,
+//!   v_k = w_k + (1/ζ_k) Σ_c s_kc F_c,   ω_k = (1/(8πμa_k³)) Σ_c s_kc r_kc × F_c,
+//! with w_k = u(x_k) + v_t ĝ (Faxén factor f in ζ_k = 6πμa_k f), F_c the force of contact c on
+//! its first body (s = +1; −1 on the second), r_kc the contact point from k's centre. Each
+//! contact's relative contact-point velocity g_c is linear in the forces, g = G F + g₀, and
+//! - a sticking contact has g_c = 0 (3 equations),
+//! - a sliding one has F_c = N_c (n_c + μ_f t̂_c), friction at the Coulomb limit along t̂_c,
+//!   opposite to the slip, and only g_c · n_c = 0 (1 equation).
+//!
+//! The contacts start sticking; one whose friction would exceed μ_f N_c slides, and the slip
+//! directions are iterated to a fixed point. A contact that would pull (N_c < 0) separates:
+//! then the cluster is resolved in contact steps. The overlaps are the Hertz overlaps of N_c.
+//!
+//! A cluster is advanced this way only when every member has relaxed onto the steady state
+//! (velocity within 20 % of the steady one, normal relative velocities below 5 % of the drift),
+//! and for steps longer than 4 δt: at most `GLIDE_LENGTH` · min(voxel, a) of path for the
+//! fastest member, half of every other gap (to the wall, resting or moving particles) at the
+//! pair's speeds, and the wall normal turning by less than ~25°. The step is a midpoint
+//! predictor–corrector; after each move the contacts are put back at their overlaps (wall
+//! contacts along the wall normal, particle pairs along their line of centres, split by
+//! mobility). The tangential springs are left at the values that carry the friction forces.
+
+use super::integrate::{dot, drift, faxen, norm, Bodies, Env, Work};
+use super::params::{ContactModel, DemParams};
+use super::rolling::GLIDE_LENGTH;
+use super::state::{Spring, WALL};
+use std::f64::consts::PI;
+
+/// Largest number of contacts solved as one cluster (3 unknowns each).
+const MAX_CONTACTS: usize = 12;
+/// After a cluster could not be planned (still relaxing, or a contact separating), its members
+/// wait this many δt before the next try (the relaxation takes a few τ_p, ~100 δt and more).
+pub(super) const RETRY_STEPS: f64 = 16.0;
+/// Smallest cosine between a wall contact's normals along a step.
+const NORMAL_COS: f64 = 0.9;
+
+/// The other body of a contact.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Partner {
+    /// Another member of the cluster (index into the members).
+    Member(usize),
+    /// The wall.
+    Wall,
+    /// A particle that does not move (retained), by its index in the set.
+    Fixed(usize),
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Contact {
+    /// Member the force `F_c` acts on (+).
+    k: usize,
+    partner: Partner,
+}
+
+/// A planned cluster: item indices of its members and its contacts.
+#[derive(Clone, Debug)]
+pub(super) struct ClusterPlan {
+    pub members: Vec<usize>,
+    contacts: Vec<Contact>,
+    /// Longest step the plan allows, s.
+    pub h: f64,
+}
+
+/// Quasi-static state of the cluster at some positions.
+struct Solution {
+    v: Vec<[f64; 3]>,
+    om: Vec<[f64; 3]>,
+    u: Vec<[f64; 3]>,
+    /// Per contact: force on its first body, unit normal (towards it), overlap.
+    force: Vec<[f64; 3]>,
+    normal: Vec<[f64; 3]>,
+    overlap: Vec<f64>,
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+fn unit(a: [f64; 3]) -> [f64; 3] {
+    let n = norm(a);
+    if n > 0.0 {
+        scale(a, 1.0 / n)
+    } else {
+        [0.0; 3]
+    }
+}
+
+/// Effective radius of a contact, m (R* = a for the wall).
+fn r_eff(a: f64, partner_radius: Option<f64>) -> f64 {
+    match partner_radius {
+        Some(b) => a * b / (a + b),
+        None => a,
+    }
+}
+
+/// Overlap that carries the normal force `n_force` (N) for effective radius `r`, m.
+fn overlap_of(p: &DemParams, r: f64, n_force: f64) -> f64 {
+    match p.contact {
+        ContactModel::HertzMindlin => {
+            (n_force.max(0.0) / (4.0 / 3.0 * p.effective_modulus() * r.sqrt())).powf(2.0 / 3.0)
+        }
+        ContactModel::Linear { kn, .. } => n_force.max(0.0) / kn,
+    }
+}
+
+fn tangential_stiffness(p: &DemParams, r: f64, overlap: f64) -> f64 {
+    match p.contact {
+        ContactModel::HertzMindlin => 8.0 * p.effective_shear_modulus() * (r * overlap).sqrt(),
+        ContactModel::Linear { kn, kt_over_kn } => kn * kt_over_kn,
+    }
+}
+
+/// Solves the dense system `m` (n×n, row-major) x = `rhs` by Gaussian elimination with
+/// partial pivoting; `None` when singular.
+fn solve_dense(mut m: Vec<f64>, mut rhs: Vec<f64>) -> Option<Vec<f64>> {
+    let n = rhs.len();
+    let big = m.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+    for col in 0..n {
+        let piv =
+            (col..n).max_by(|&a, &b| m[a * n + col].abs().total_cmp(&m[b * n + col].abs()))?;
+        if m[piv * n + col].abs() <= 1e-13 * big {
+            return None;
+        }
+        if piv != col {
+            for c in 0..n {
+                m.swap(piv * n + c, col * n + c);
+            }
+            rhs.swap(piv, col);
+        }
+        let d = m[col * n + col];
+        for r in col + 1..n {
+            let f = m[r * n + col] / d;
+            if f != 0.0 {
+                for c in col..n {
+                    m[r * n + c] -= f * m[col * n + c];
+                }
+                rhs[r] -= f * rhs[col];
+            }
+        }
+    }
+    let mut x = vec![0.0; n];
+    for r in (0..n).rev() {
+        let mut s = rhs[r];
+        for c in r + 1..n {
+            s -= m[r * n + c] * x[c];
+        }
+        x[r] = s / m[r * n + r];
+    }
+    Some(x)
+}
+
+struct Geometry<'a> {
+    env: &'a Env<'a>,
+    b: &'a Bodies<'a>,
+    radius: Vec<f64>,
+}
+
+impl Geometry<'_> {
+    /// Unit normal of contact `c` (towards its first body) and the partner's radius.
+    fn normal(&self, xs: &[[f64; 3]], c: &Contact) -> ([f64; 3], Option<f64>) {
+        match c.partner {
+            Partner::Wall => (self.env.walls.distance_and_normal(xs[c.k]).1, None),
+            Partner::Member(l) => (unit(sub(xs[c.k], xs[l])), Some(self.radius[l])),
+            Partner::Fixed(j) => (unit(sub(xs[c.k], self.b.pos[j])), Some(self.b.radius[j])),
+        }
+    }
+
+    /// The quasi-static state at positions `xs` (module doc), or `None` when a contact would
+    /// separate or the friction iteration does not settle.
+    fn solve(&self, xs: &[[f64; 3]], contacts: &[Contact]) -> Option<Solution> {
+        let p = self.env.p;
+        let mu = p.fluid_viscosity;
+        let nm = xs.len();
+        let mut u = Vec::with_capacity(nm);
+        let mut w = Vec::with_capacity(nm);
+        let mut zeta = Vec::with_capacity(nm);
+        let mut rot = Vec::with_capacity(nm);
+        for (k, &x) in xs.iter().enumerate() {
+            let a = self.radius[k];
+            let phi = if p.faxen {
+                self.env.walls.distance_and_normal(x).0
+            } else {
+                f64::INFINITY
+            };
+            let f = faxen(p, a, phi);
+            let uk = self.env.fluid.velocity(x);
+            u.push(uk);
+            w.push(drift(p, a, uk, f));
+            zeta.push(6.0 * PI * mu * a * f);
+            rot.push(8.0 * PI * mu * a * a * a);
+        }
+        let nc = contacts.len();
+        // per contact: normal, lever arms (first body, second body if a member)
+        let mut normal = Vec::with_capacity(nc);
+        let mut reff = Vec::with_capacity(nc);
+        let mut arms: Vec<[(usize, f64, [f64; 3]); 2]> = Vec::with_capacity(nc);
+        for c in contacts {
+            let (n, rb) = self.normal(xs, c);
+            if n == [0.0; 3] {
+                return None;
+            }
+            let a = self.radius[c.k];
+            normal.push(n);
+            reff.push(r_eff(a, rb));
+            let first = (c.k, 1.0, scale(n, -a));
+            let second = match c.partner {
+                Partner::Member(l) => (l, -1.0, scale(n, self.radius[l])),
+                _ => (usize::MAX, 0.0, [0.0; 3]),
+            };
+            arms.push([first, second]);
+        }
+        // G: 3×3 block (c, d) = Σ_m s_mc s_md (I/ζ_m − [r_mc]×[r_md]× / rot_m)
+        let n3 = 3 * nc;
+        let mut g = vec![0.0; n3 * n3];
+        let mut g0 = vec![0.0; n3];
+        for c in 0..nc {
+            for &(m, s, _) in &arms[c] {
+                if s != 0.0 {
+                    for q in 0..3 {
+                        g0[3 * c + q] += s * w[m][q];
+                    }
+                }
+            }
+            for d in 0..nc {
+                for &(m1, s1, r1) in &arms[c] {
+                    for &(m2, s2, r2) in &arms[d] {
+                        if s1 == 0.0 || s2 == 0.0 || m1 != m2 {
+                            continue;
+                        }
+                        let ss = s1 * s2;
+                        for q in 0..3 {
+                            for e in 0..3 {
+                                // column e: unit force e_e at d; ω from r2 × e_e, velocity at
+                                // the contact point −r1 × ω
+                                let mut fe = [0.0; 3];
+                                fe[e] = 1.0;
+                                let om = scale(cross(r2, fe), 1.0 / rot[m1]);
+                                let vr = cross(om, r1);
+                                let lin = if q == e { 1.0 / zeta[m1] } else { 0.0 };
+                                g[(3 * c + q) * n3 + 3 * d + e] += ss * (lin + vr[q]);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // sticking / sliding iteration
+        let mut sliding: Vec<Option<[f64; 3]>> = vec![None; nc];
+        let mut force = vec![[0.0; 3]; nc];
+        for _ in 0..8 {
+            // reduced unknowns y: 3 per sticking contact, 1 per sliding one (F = N (n + μ t̂))
+            let mut col_of = Vec::with_capacity(nc);
+            let mut nu = 0;
+            for s in &sliding {
+                col_of.push(nu);
+                nu += if s.is_some() { 1 } else { 3 };
+            }
+            let mut a = vec![0.0; nu * nu];
+            let mut rhs = vec![0.0; nu];
+            for c in 0..nc {
+                // equations of contact c: rows of G (and g0) projected on Q_c
+                let rows: Vec<[f64; 3]> = match sliding[c] {
+                    None => vec![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                    Some(_) => vec![normal[c]],
+                };
+                for (ri, qv) in rows.iter().enumerate() {
+                    let row = col_of[c] + ri;
+                    rhs[row] = -(0..3).map(|q| qv[q] * g0[3 * c + q]).sum::<f64>();
+                    for d in 0..nc {
+                        // G_cd projected: qvᵀ G_cd
+                        let mut gq = [0.0; 3];
+                        for e in 0..3 {
+                            gq[e] = (0..3)
+                                .map(|q| qv[q] * g[(3 * c + q) * n3 + 3 * d + e])
+                                .sum();
+                        }
+                        match sliding[d] {
+                            None => {
+                                for e in 0..3 {
+                                    a[row * nu + col_of[d] + e] += gq[e];
+                                }
+                            }
+                            Some(t) => {
+                                let dir = [
+                                    normal[d][0] + p.friction * t[0],
+                                    normal[d][1] + p.friction * t[1],
+                                    normal[d][2] + p.friction * t[2],
+                                ];
+                                a[row * nu + col_of[d]] += dot(gq, dir);
+                            }
+                        }
+                    }
+                }
+            }
+            let y = solve_dense(a, rhs)?;
+            for c in 0..nc {
+                force[c] = match sliding[c] {
+                    None => [y[col_of[c]], y[col_of[c] + 1], y[col_of[c] + 2]],
+                    Some(t) => {
+                        let nn = y[col_of[c]];
+                        [
+                            nn * (normal[c][0] + p.friction * t[0]),
+                            nn * (normal[c][1] + p.friction * t[1]),
+                            nn * (normal[c][2] + p.friction * t[2]),
+                        ]
+                    }
+                };
+            }
+            // relative contact velocities with these forces
+            let mut changed = false;
+            for c in 0..nc {
+                let n = normal[c];
+                let fnorm = dot(force[c], n);
+                if fnorm < 0.0 {
+                    return None; // pulls: the contact separates
+                }
+                let ft = sub(force[c], scale(n, fnorm));
+                match sliding[c] {
+                    None => {
+                        let ftm = norm(ft);
+                        if ftm > p.friction * fnorm * (1.0 + 1e-9) {
+                            sliding[c] = Some(scale(ft, 1.0 / ftm));
+                            changed = true;
+                        }
+                    }
+                    Some(t) => {
+                        // friction opposes the slip: t̂ = −slip_t / |slip_t|
+                        let mut gc = [0.0; 3];
+                        for q in 0..3 {
+                            gc[q] = g0[3 * c + q]
+                                + (0..n3)
+                                    .map(|j| g[(3 * c + q) * n3 + j] * force[j / 3][j % 3])
+                                    .sum::<f64>();
+                        }
+                        let slip = sub(gc, scale(n, dot(gc, n)));
+                        let sm = norm(slip);
+                        let t_new = if sm > 0.0 { scale(slip, -1.0 / sm) } else { t };
+                        if dot(t_new, t) < 0.9999 {
+                            sliding[c] = Some(t_new);
+                            changed = true;
+                        }
+                    }
+                }
+            }
+            if !changed {
+                let mut v = w.clone();
+                let mut om = vec![[0.0; 3]; nm];
+                for c in 0..nc {
+                    for &(m, s, r) in &arms[c] {
+                        if s == 0.0 {
+                            continue;
+                        }
+                        let f = scale(force[c], s);
+                        let t = cross(r, f);
+                        for q in 0..3 {
+                            v[m][q] += f[q] / zeta[m];
+                            om[m][q] += t[q] / rot[m];
+                        }
+                    }
+                }
+                let overlap = (0..nc)
+                    .map(|c| overlap_of(p, reff[c], dot(force[c], normal[c])))
+                    .collect();
+                return Some(Solution {
+                    v,
+                    om,
+                    u,
+                    force,
+                    normal,
+                    overlap,
+                });
+            }
+        }
+        None
+    }
+
+    /// Puts every contact back at its overlap (three Gauss–Seidel passes, module doc).
+    fn project(&self, xs: &mut [[f64; 3]], contacts: &[Contact], overlap: &[f64]) {
+        let mu = self.env.p.fluid_viscosity;
+        for _ in 0..3 {
+            for (c, ct) in contacts.iter().enumerate() {
+                let k = ct.k;
+                let a = self.radius[k];
+                match ct.partner {
+                    Partner::Wall => {
+                        let (phi, n) = self.env.walls.distance_and_normal(xs[k]);
+                        let d = a - overlap[c] - phi;
+                        for q in 0..3 {
+                            xs[k][q] += d * n[q];
+                        }
+                    }
+                    Partner::Fixed(j) => {
+                        let d = sub(xs[k], self.b.pos[j]);
+                        let n = unit(d);
+                        let corr = a + self.b.radius[j] - overlap[c] - norm(d);
+                        for q in 0..3 {
+                            xs[k][q] += corr * n[q];
+                        }
+                    }
+                    Partner::Member(l) => {
+                        let d = sub(xs[k], xs[l]);
+                        let n = unit(d);
+                        let corr = a + self.radius[l] - overlap[c] - norm(d);
+                        // split by mobility 1/ζ ∝ 1/a
+                        let (mk, ml) = (1.0 / (mu * a), 1.0 / (mu * self.radius[l]));
+                        let (fk, fl) = (mk / (mk + ml), ml / (mk + ml));
+                        for q in 0..3 {
+                            xs[k][q] += fk * corr * n[q];
+                            xs[l][q] -= fl * corr * n[q];
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Midpoint predictor–corrector step of `h` from `x0` with the solution `s0` there.
+    fn path(
+        &self,
+        x0: &[[f64; 3]],
+        contacts: &[Contact],
+        s0: &Solution,
+        h: f64,
+    ) -> Option<(Vec<[f64; 3]>, Solution, bool)> {
+        let mut xm: Vec<[f64; 3]> = x0
+            .iter()
+            .zip(&s0.v)
+            .map(|(x, v)| {
+                [
+                    x[0] + 0.5 * h * v[0],
+                    x[1] + 0.5 * h * v[1],
+                    x[2] + 0.5 * h * v[2],
+                ]
+            })
+            .collect();
+        self.project(&mut xm, contacts, &s0.overlap);
+        let sm = self.solve(&xm, contacts)?;
+        let mut x1: Vec<[f64; 3]> = x0
+            .iter()
+            .zip(&sm.v)
+            .map(|(x, v)| [x[0] + h * v[0], x[1] + h * v[1], x[2] + h * v[2]])
+            .collect();
+        self.project(&mut x1, contacts, &sm.overlap);
+        let s1 = self.solve(&x1, contacts)?;
+        let smooth = contacts.iter().enumerate().all(|(c, ct)| {
+            ct.partner != Partner::Wall
+                || (dot(s0.normal[c], sm.normal[c]) >= NORMAL_COS
+                    && dot(s0.normal[c], s1.normal[c]) >= NORMAL_COS)
+        });
+        Some((x1, s1, smooth))
+    }
+}
+
+/// Contacts among the members (item indices into `items`), with the wall and with resting
+/// particles, at the current positions; `None` when a member touches a moving particle outside
+/// the cluster.
+fn find_contacts(
+    env: &Env,
+    b: &Bodies,
+    items: &[Work],
+    members: &[usize],
+    nbrs: &[&[u32]],
+) -> Option<Vec<Contact>> {
+    let mut contacts = Vec::new();
+    for (k, &it) in members.iter().enumerate() {
+        let w = &items[it];
+        let a = b.radius[w.i];
+        if env.walls.distance_and_normal(w.x).0 < a {
+            contacts.push(Contact {
+                k,
+                partner: Partner::Wall,
+            });
+        }
+        for &j in nbrs[k] {
+            let j = j as usize;
+            let pos_j = match members.iter().position(|&m| items[m].i == j) {
+                Some(l) => items[members[l]].x,
+                None => b.pos[j],
+            };
+            if norm(sub(w.x, pos_j)) >= a + b.radius[j] {
+                continue;
+            }
+            match members.iter().position(|&m| items[m].i == j) {
+                Some(l) => {
+                    let known = contacts.iter().any(|c: &Contact| {
+                        (c.k == l && c.partner == Partner::Member(k))
+                            || (c.k == k && c.partner == Partner::Member(l))
+                    });
+                    if !known {
+                        contacts.push(Contact {
+                            k,
+                            partner: Partner::Member(l),
+                        });
+                    }
+                }
+                None if b.frozen[j] => contacts.push(Contact {
+                    k,
+                    partner: Partner::Fixed(j),
+                }),
+                None => return None,
+            }
+        }
+    }
+    Some(contacts)
+}
+
+/// Plans a quasi-static step of at most `max_h` s for the cluster `members` (item indices of
+/// particles in contact with each other, the wall or resting particles; `nbrs` their candidate
+/// partners, in the same order); `None` when it must be resolved in contact steps (module doc).
+pub(super) fn plan(
+    env: &Env,
+    b: &Bodies,
+    items: &[Work],
+    members: &[usize],
+    nbrs: &[&[u32]],
+    max_h: f64,
+) -> Option<ClusterPlan> {
+    let p = env.p;
+    if !p.quasi_static_contacts {
+        return None;
+    }
+    let contacts = find_contacts(env, b, items, members, nbrs)?;
+    if contacts.is_empty() || contacts.len() > MAX_CONTACTS {
+        return None;
+    }
+    let geo = Geometry {
+        env,
+        b,
+        radius: members.iter().map(|&m| b.radius[items[m].i]).collect(),
+    };
+    let xs: Vec<[f64; 3]> = members.iter().map(|&m| items[m].x).collect();
+    let s0 = geo.solve(&xs, &contacts)?;
+    // relaxed onto the steady state?
+    let mut wmax = 0.0f64;
+    for (k, u) in s0.u.iter().enumerate() {
+        wmax = wmax.max(norm(drift(p, geo.radius[k], *u, 1.0)));
+    }
+    for (k, &m) in members.iter().enumerate() {
+        let dv = norm(sub(items[m].v, s0.v[k]));
+        if dv > 0.2 * norm(s0.v[k]) + 0.02 * wmax {
+            return None;
+        }
+    }
+    for (c, ct) in contacts.iter().enumerate() {
+        let vk = items[members[ct.k]].v;
+        let vl = match ct.partner {
+            Partner::Member(l) => items[members[l]].v,
+            _ => [0.0; 3],
+        };
+        if dot(sub(vk, vl), s0.normal[c]).abs() > 0.05 * wmax {
+            return None;
+        }
+    }
+    // step: path, and half of every other gap at the pair's speeds
+    let speed = s0.v.iter().map(|v| norm(*v)).fold(0.0, f64::max);
+    let amin = geo.radius.iter().copied().fold(f64::INFINITY, f64::min);
+    let mut h = max_h.min(GLIDE_LENGTH * env.walls.voxel_size.min(amin) / speed.max(1e-300));
+    for (k, &m) in members.iter().enumerate() {
+        let w = &items[m];
+        let a = geo.radius[k];
+        let sk = norm(s0.v[k]);
+        if !contacts
+            .iter()
+            .any(|c| c.k == k && c.partner == Partner::Wall)
+        {
+            let gap = env.walls.distance_and_normal(w.x).0 - a;
+            h = h.min(0.5 * gap / sk.max(1e-300));
+        }
+        for &j in nbrs[k] {
+            let j = j as usize;
+            if members.iter().any(|&mm| items[mm].i == j) {
+                continue;
+            }
+            let touching = contacts
+                .iter()
+                .any(|c| c.k == k && c.partner == Partner::Fixed(j));
+            if touching {
+                continue;
+            }
+            let gap = norm(sub(w.x, b.pos[j])) - a - b.radius[j];
+            h = h.min(0.5 * gap / (sk + norm(b.vel[j])).max(1e-300));
+        }
+    }
+    // member pairs not in contact
+    for k in 0..members.len() {
+        for l in k + 1..members.len() {
+            let touching = contacts.iter().any(|c| {
+                (c.k == k && c.partner == Partner::Member(l))
+                    || (c.k == l && c.partner == Partner::Member(k))
+            });
+            if !touching {
+                let gap = norm(sub(xs[k], xs[l])) - geo.radius[k] - geo.radius[l];
+                h = h.min(0.5 * gap / (norm(s0.v[k]) + norm(s0.v[l])).max(1e-300));
+            }
+        }
+    }
+    if h.is_nan() || h < 4.0 * env.dt {
+        return None;
+    }
+    let (_, _, smooth) = geo.path(&xs, &contacts, &s0, h)?;
+    smooth.then(|| ClusterPlan {
+        members: members.to_vec(),
+        contacts,
+        h,
+    })
+}
+
+/// Advances the planned cluster by `h` ≤ `plan.h`: positions, velocities and spins at the
+/// quasi-static state at the end, fluid velocity sampled there, tangential springs that carry
+/// the friction forces. Returns false (nothing changed) if the state can no longer be solved.
+pub(super) fn advance(
+    env: &Env,
+    b: &Bodies,
+    items: &mut [Work],
+    plan: &ClusterPlan,
+    h: f64,
+) -> bool {
+    let p = env.p;
+    let geo = Geometry {
+        env,
+        b,
+        radius: plan.members.iter().map(|&m| b.radius[items[m].i]).collect(),
+    };
+    let xs: Vec<[f64; 3]> = plan.members.iter().map(|&m| items[m].x).collect();
+    let Some(s0) = geo.solve(&xs, &plan.contacts) else {
+        return false;
+    };
+    let Some((x1, s1, _)) = geo.path(&xs, &plan.contacts, &s0, h) else {
+        return false;
+    };
+    let ids: Vec<u64> = plan.members.iter().map(|&m| b.id[items[m].i]).collect();
+    for (k, &m) in plan.members.iter().enumerate() {
+        let w = &mut items[m];
+        w.x = x1[k];
+        w.v = s1.v[k];
+        w.om = s1.om[k];
+        w.u = s1.u[k];
+        w.u_at = x1[k];
+        w.f_prev = None;
+        w.wall_at = None;
+        w.springs.clear();
+    }
+    for (c, ct) in plan.contacts.iter().enumerate() {
+        let n = s1.normal[c];
+        let f = s1.force[c];
+        let ft = sub(f, scale(n, dot(f, n)));
+        let (a, rb) = match ct.partner {
+            Partner::Member(l) => (geo.radius[ct.k], Some(geo.radius[l])),
+            Partner::Fixed(j) => (geo.radius[ct.k], Some(b.radius[j])),
+            Partner::Wall => (geo.radius[ct.k], None),
+        };
+        let r = r_eff(a, rb);
+        let kt = tangential_stiffness(p, r, s1.overlap[c]);
+        let xi = if kt > 0.0 {
+            scale(ft, -1.0 / kt)
+        } else {
+            [0.0; 3]
+        };
+        let first = &mut items[plan.members[ct.k]];
+        first.max_overlap = first.max_overlap.max(s1.overlap[c] / a);
+        let partner_id = match ct.partner {
+            Partner::Wall => WALL,
+            Partner::Fixed(j) => b.id[j],
+            Partner::Member(l) => ids[l],
+        };
+        first.springs.push(Spring {
+            partner: partner_id,
+            xi,
+        });
+        if let Partner::Member(l) = ct.partner {
+            let second = &mut items[plan.members[l]];
+            second.springs.push(Spring {
+                partner: ids[ct.k],
+                xi: scale(xi, -1.0),
+            });
+        }
+    }
+    true
+}

@@ -1,6 +1,6 @@
-//! Re-solving with OpenFOAM after deposition, as the coupling loop does: the second pore space
-//! has extra solid voxels (painted spheres where the flow was fastest), its voxel case is
-//! rebuilt, and simpleFoam starts from the first solution. The warm start must reach the same
+//! Re-solving with OpenFOAM after deposition, as the coupling loop of `run` does (the same
+//! `OpenfoamFlow`): the second pore space has extra solid voxels (painted spheres where the flow
+//! was fastest), its voxel case is rebuilt, and simpleFoam starts from the first solution. The warm start must reach the same
 //! permeability as a cold start in fewer iterations. Skips when OpenFOAM is missing.
 
 use poretrap::coupling::openfoam::OpenfoamFlow;
@@ -92,6 +92,7 @@ fn warm_restart_after_deposition_saves_iterations() {
         "warm start {it_warm} iterations, cold {it_cold}"
     );
     // The second case starts from the first solution: its 0.orig/U is a nonuniform list.
+    assert_eq!(warm.solves[1].case_dir, root.join("warm_resolve1"));
     let u0 = std::fs::read_to_string(warm.solves[1].case_dir.join("0.orig/U")).unwrap();
     assert!(u0.contains("internalField   nonuniform List<vector>"));
 }

@@ -76,3 +76,79 @@ fn native_and_openfoam_agree_on_an_sc_cell() {
         assert!(case.join(f).exists(), "case lacks {f}");
     }
 }
+
+/// A coupled run with OpenFOAM as the flow solver: the clean bed starts from rest, every
+/// re-solve after deposition from the previous solution (tables/flow_solves_x.csv says which,
+/// with the iterations; the log too, unless --quiet), and the interval table carries each re-solve's k.
+#[test]
+fn a_coupled_openfoam_run_warm_starts_its_re_solves() {
+    if poretrap::proc::probe::find_on_path("simpleFoam", None).is_none() {
+        println!("skipping: simpleFoam not on PATH (apt-get install openfoam)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (ok, log) = poretrap_parts(
+        d,
+        &[
+            "generate",
+            "grains",
+            "--dims",
+            "24,24,24",
+            "--porosity",
+            "0.35",
+            "--radius",
+            "4",
+            "--seed",
+            "3",
+            "--voxel-size",
+            "5 um",
+            "--out",
+            "g.mhd",
+        ],
+    );
+    assert!(ok, "{log}");
+    std::fs::write(
+        d.join("m.yaml"),
+        "version: 1\nname: coupled\nseed: 5\nimage: { path: g.mhd }\n\
+         flow: { solver: openfoam, sides: wall }\n\
+         particles: { diameter: 15 um, concentration: 5 %, gravity: false }\n\
+         coupling: { darcy_velocity: 1 mm/s, pore_volumes: 0.5, flow_update: 0.002 }\n",
+    )
+    .unwrap();
+    let o = poretrap(d, &["run", "m.yaml", "--out", "run"]);
+    assert!(o.ok(), "{}", o.log());
+    let table = std::fs::read_to_string(d.join("run/tables/flow_solves_x.csv")).unwrap();
+    println!("{table}");
+    let rows: Vec<Vec<&str>> = table
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert!(rows.len() >= 2, "no re-solve: {table}");
+    let iterations = |r: &Vec<&str>| r[2].parse::<u64>().unwrap();
+    assert_eq!(rows[0][1], "cold");
+    assert_eq!(rows[0][6], "cases/openfoam_x");
+    for (n, r) in rows.iter().enumerate().skip(1) {
+        assert_eq!(r[1], "warm", "{table}");
+        assert_eq!(r[6], format!("cases/openfoam_x_resolve{n}"));
+        assert!(
+            iterations(r) < iterations(&rows[0]),
+            "a warm re-solve took as long as the cold clean bed: {table}"
+        );
+        let u0 = std::fs::read_to_string(d.join("run").join(r[6]).join("0.orig/U")).unwrap();
+        assert!(u0.contains("internalField   nonuniform List<vector>"));
+        assert!(d.join("run").join(r[6]).join("Allrun").is_file());
+    }
+    // the interval table holds the same k values, in the same order
+    let intervals = std::fs::read_to_string(d.join("run/tables/intervals.csv")).unwrap();
+    let mut ks: Vec<&str> = intervals
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(6).unwrap())
+        .collect();
+    ks.dedup();
+    let solved: Vec<f64> = rows.iter().map(|r| r[4].parse().unwrap()).collect();
+    let listed: Vec<f64> = ks.iter().map(|k| k.parse().unwrap()).collect();
+    assert_eq!(listed, solved);
+}

@@ -5,7 +5,7 @@
 //! as the native MAC sampler does); zero inside solid voxels.
 
 use super::SolvedFlow;
-use crate::geom::{linear, Dims};
+use crate::geom::{linear, Dims, Vec3};
 use crate::image::voxel::PoreMask;
 use crate::native::dem::FluidVelocity;
 
@@ -24,7 +24,7 @@ impl CellCentredFlow {
     /// `scale`; `permeability` m², `pressure_drop` Pa of the scaled flow.
     pub fn new(
         mask: &PoreMask,
-        u: &[[f32; 3]],
+        u: &[Vec3],
         scale: f64,
         permeability: f64,
         pressure_drop: f64,
@@ -33,15 +33,7 @@ impl CellCentredFlow {
             dims: mask.dims,
             h: mask.voxel_size,
             pore: mask.pore.clone(),
-            u: u.iter()
-                .map(|v| {
-                    [
-                        v[0] as f64 * scale,
-                        v[1] as f64 * scale,
-                        v[2] as f64 * scale,
-                    ]
-                })
-                .collect(),
+            u: u.iter().map(|v| v.map(|c| c * scale)).collect(),
             permeability,
             pressure_drop,
         }
@@ -123,7 +115,7 @@ mod tests {
         let h = 1e-6;
         let pore: Vec<bool> = (0..18).map(|l| (1..5).contains(&(l / 3))).collect();
         let mask = PoreMask::new(dims, h, pore.clone());
-        let u: Vec<[f32; 3]> = pore
+        let u: Vec<Vec3> = pore
             .iter()
             .map(|&p| if p { [1.0, 0.0, 0.0] } else { [0.0; 3] })
             .collect();

@@ -1,81 +1,97 @@
-//! OpenFOAM behind the coupling loop's [`FlowSolver`]: every re-solve renders a fresh voxel case
-//! from the updated pore space (the deposited voxels are no longer cells) and starts simpleFoam
-//! from the previous solution copied voxel by voxel (see `foam::warm`); the flow is then
-//! scaled to the injection's Darcy velocity, as the native solver's is.
+//! OpenFOAM behind the coupling loop's [`FlowSolver`]. Every solve writes a fresh case from the
+//! current pore space (after deposition the painted voxels are no longer cells), so the folders
+//! are `<first>` for the clean bed and `<first>_resolve<N>` for the N-th re-solve, all kept to
+//! rerun by hand. On the voxel route simpleFoam starts from the previous solution copied voxel
+//! by voxel (`foam::warm`); the gmsh route meshes anew and starts from rest. The flow handed to
+//! the particles is scaled to the injection's Darcy velocity (Stokes flow is linear in the
+//! drive), as the native solver's is, and read through [`CellCentredFlow`].
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
+use super::cell_flow::CellCentredFlow;
 use super::{FlowSolver, SolvedFlow};
-use crate::foam::case::{write_case, CaseSpec};
-use crate::foam::run::{run_case, Openfoam, RunOptions};
+use crate::foam::case::{write_case, CaseSpec, FoamCase};
+use crate::foam::run::{run_case, FlowResult, Openfoam, Progress, RunOptions};
 use crate::foam::tet_case::MeshRoute;
 use crate::foam::warm::write_warm_start;
-use crate::geom::{linear, Dims, Vec3};
+use crate::geom::Vec3;
 use crate::image::voxel::PoreMask;
-use crate::native::dem::FluidVelocity;
 use crate::proc::supervise::Cancel;
 use anyhow::{bail, Context, Result};
 
-/// Velocity from values at voxel centres (zero in solid voxels), trilinear between the eight
-/// nearest centres; clamped to the outermost centres at the box faces. First order near walls
-/// (the wall value lies on the face, the zero here half a voxel beyond it).
-pub struct VoxelCentreVelocity {
-    dims: Dims,
-    /// Voxel edge, m.
-    h: f64,
-    u: Vec<Vec3>,
-    scale: f64,
+/// One finished OpenFOAM solve.
+pub struct FoamSolve {
+    pub case: FoamCase,
+    pub result: FlowResult,
+    /// Started from the previous solution (voxel route re-solves).
+    pub warm_start: bool,
+    /// Wall time from writing the case to reading the results back, s.
+    pub time_s: f64,
 }
 
-impl FluidVelocity for VoxelCentreVelocity {
-    fn velocity(&self, x: [f64; 3]) -> [f64; 3] {
-        let mut lo = [0usize; 3];
-        let mut w = [0.0f64; 3];
-        for d in 0..3 {
-            let s = (x[d] / self.h - 0.5).clamp(0.0, (self.dims[d] - 1) as f64);
-            let f = s.floor().min((self.dims[d].max(2) - 2) as f64);
-            lo[d] = f as usize;
-            w[d] = if self.dims[d] > 1 { s - f } else { 0.0 };
-        }
-        let mut v = [0.0; 3];
-        for c in 0..8 {
-            let o = [c & 1, (c >> 1) & 1, (c >> 2) & 1];
-            let p: [usize; 3] = std::array::from_fn(|d| (lo[d] + o[d]).min(self.dims[d] - 1));
-            let wt: f64 = (0..3)
-                .map(|d| if o[d] == 1 { w[d] } else { 1.0 - w[d] })
-                .product();
-            let u = self.u[linear(self.dims, p[0], p[1], p[2])];
-            for d in 0..3 {
-                v[d] += wt * u[d];
-            }
-        }
-        v.map(|c| c * self.scale)
+/// The previous solution a voxel case can start from: velocity (m/s) and kinematic pressure
+/// (m²/s²) at every voxel of the image grid.
+pub struct WarmStart<'a> {
+    pub velocity: &'a [Vec3],
+    pub pressure: &'a [f64],
+}
+
+/// Write the case of `fluid` into `dir`, start it from `start` when given, run every step
+/// (Ctrl-C kills the solver's process group and keeps the case) and check that the flow rate
+/// stagnated. `what` names the step in errors ("flow (OpenFOAM, axis x)").
+pub fn solve_case(
+    foam: &Openfoam,
+    dir: &Path,
+    fluid: &PoreMask,
+    spec: &CaseSpec,
+    start: Option<WarmStart<'_>>,
+    progress: Option<&mut (dyn FnMut(&Progress) + Send)>,
+    what: &str,
+) -> Result<FoamSolve> {
+    let clock = Instant::now();
+    let case = write_case(dir, fluid, spec)
+        .with_context(|| format!("{what}: writing the OpenFOAM case {}", dir.display()))?;
+    let warm_start = start.is_some();
+    if let Some(s) = start {
+        write_warm_start(&case, s.velocity, s.pressure)
+            .with_context(|| format!("{what}: warm start of {}", dir.display()))?;
     }
-}
-
-/// A solved OpenFOAM flow scaled to the injection rate.
-pub struct ScaledFoamFlow {
-    velocity: VoxelCentreVelocity,
-    permeability: f64,
-    pressure_drop: f64,
-}
-
-impl FluidVelocity for ScaledFoamFlow {
-    fn velocity(&self, x: [f64; 3]) -> [f64; 3] {
-        self.velocity.velocity(x)
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .context("starting the process supervisor")?;
+    let cancel = {
+        let _inside = runtime.enter();
+        Cancel::on_ctrl_c()
+    };
+    let result = runtime
+        .block_on(run_case(
+            foam,
+            &case,
+            RunOptions {
+                progress,
+                ..RunOptions::default()
+            },
+            &cancel,
+        ))
+        .with_context(|| what.to_string())?;
+    if !result.stagnated {
+        bail!(
+            "{what}: the flow rate did not stagnate within {} iterations; the case is kept in {}",
+            result.iterations,
+            dir.display()
+        );
     }
+    Ok(FoamSolve {
+        case,
+        result,
+        warm_start,
+        time_s: clock.elapsed().as_secs_f64(),
+    })
 }
 
-impl SolvedFlow for ScaledFoamFlow {
-    fn permeability(&self) -> f64 {
-        self.permeability
-    }
-    fn pressure_drop(&self) -> f64 {
-        self.pressure_drop
-    }
-}
-
-/// One re-solve: the case folder, simpleFoam's iterations and the permeability.
+/// One solve of the coupled run, for its tables and log.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FoamSolveRecord {
     pub case_dir: PathBuf,
@@ -84,96 +100,98 @@ pub struct FoamSolveRecord {
     /// m²
     pub permeability: f64,
     pub cells: usize,
+    /// s
+    pub time_s: f64,
 }
 
-/// OpenFOAM (voxel route) with warm starts between re-solves.
+/// OpenFOAM as the coupling loop's flow solver, with warm starts between re-solves.
 pub struct OpenfoamFlow {
-    pub foam: Openfoam,
-    /// The case settings (the mesh route must be voxel).
-    pub spec: CaseSpec,
-    /// Cases go to `<cases_dir>/resolve_<n>`.
-    pub cases_dir: PathBuf,
+    foam: Openfoam,
+    spec: CaseSpec,
+    /// Folder of the clean-bed case; re-solve N goes to `<first_dir>_resolve<N>`.
+    first_dir: PathBuf,
     /// Darcy velocity of the injection, m/s.
-    pub darcy_velocity: f64,
-    /// Previous velocity (m/s) and kinematic pressure (m²/s²) per voxel.
-    last: Option<(Vec<Vec3>, Vec<f64>)>,
-    pub solves: Vec<FoamSolveRecord>,
-    /// Start each solve from rest instead (to measure what the warm start saves).
+    darcy_velocity: f64,
+    /// Start every re-solve from rest (to measure what the warm start saves).
     pub cold: bool,
+    /// Every solve so far, in order.
+    pub solves: Vec<FoamSolveRecord>,
+    /// The clean-bed solve, whole (the run's flow outputs are written from it).
+    first: Option<FoamSolve>,
+    /// Velocity and kinematic pressure per voxel of the latest solve (voxel route only).
+    last: Option<(Vec<Vec3>, Vec<f64>)>,
 }
 
 impl OpenfoamFlow {
-    pub fn new(foam: Openfoam, spec: CaseSpec, cases_dir: PathBuf, darcy_velocity: f64) -> Self {
+    pub fn new(foam: Openfoam, spec: CaseSpec, first_dir: PathBuf, darcy_velocity: f64) -> Self {
         OpenfoamFlow {
             foam,
             spec,
-            cases_dir,
+            first_dir,
             darcy_velocity,
-            last: None,
-            solves: Vec::new(),
             cold: false,
+            solves: Vec::new(),
+            first: None,
+            last: None,
         }
+    }
+
+    /// The clean-bed solve (after the first `solve`).
+    pub fn first_solve(&self) -> Option<&FoamSolve> {
+        self.first.as_ref()
+    }
+
+    /// Folder of the n-th solve (0: the clean bed).
+    pub fn case_dir(&self, n: usize) -> PathBuf {
+        if n == 0 {
+            return self.first_dir.clone();
+        }
+        let mut name = self.first_dir.file_name().unwrap_or_default().to_owned();
+        name.push(format!("_resolve{n}"));
+        self.first_dir.with_file_name(name)
     }
 }
 
 impl FlowSolver for OpenfoamFlow {
     fn solve(&mut self, fluid: &PoreMask) -> Result<Box<dyn SolvedFlow>> {
-        if !matches!(self.spec.mesh, MeshRoute::Voxel) {
-            bail!(
-                "flow re-solve (OpenFOAM): coupled runs re-mesh the voxels; set flow.mesh: voxel"
-            );
-        }
-        let dir = self
-            .cases_dir
-            .join(format!("resolve_{}", self.solves.len()));
-        let case = write_case(&dir, fluid, &self.spec)
-            .with_context(|| format!("flow re-solve (OpenFOAM): writing {}", dir.display()))?;
-        let warm = match (&self.last, self.cold) {
-            (Some((u, p)), false) => {
-                write_warm_start(&case, u, p).context("flow re-solve (OpenFOAM): warm start")?;
-                true
-            }
-            _ => false,
+        let n = self.solves.len();
+        let dir = self.case_dir(n);
+        let what = if n == 0 {
+            format!("flow (OpenFOAM, axis {})", self.spec.axis)
+        } else {
+            format!("flow re-solve {n} (OpenFOAM, axis {})", self.spec.axis)
         };
-        let runtime = tokio::runtime::Builder::new_current_thread()
-            .enable_all()
-            .build()
-            .context("starting the process supervisor")?;
-        let r = runtime
-            .block_on(run_case(
-                &self.foam,
-                &case,
-                RunOptions::default(),
-                &Cancel::new(),
-            ))
-            .context("flow re-solve (OpenFOAM)")?;
-        if !r.stagnated {
-            bail!(
-                "flow re-solve (OpenFOAM): the flow rate did not stagnate within {} iterations; the case is kept in {}",
-                r.iterations,
-                dir.display()
-            );
-        }
-        self.solves.push(FoamSolveRecord {
+        let voxel = matches!(self.spec.mesh, MeshRoute::Voxel);
+        let start = match (&self.last, self.cold) {
+            (Some((u, p)), false) if voxel => Some(WarmStart {
+                velocity: u,
+                pressure: p,
+            }),
+            _ => None,
+        };
+        let solve = solve_case(&self.foam, &dir, fluid, &self.spec, start, None, &what)?;
+        let r = &solve.result;
+        let record = FoamSolveRecord {
             case_dir: dir,
             iterations: r.iterations,
-            warm_start: warm,
+            warm_start: solve.warm_start,
             permeability: r.permeability,
             cells: r.mesh.cells,
-        });
-        let darcy = r.flow_rate / case.bulk_area();
-        let scale = self.darcy_velocity / darcy;
-        let flow = ScaledFoamFlow {
-            velocity: VoxelCentreVelocity {
-                dims: fluid.dims,
-                h: fluid.voxel_size,
-                u: r.velocity.clone(),
-                scale,
-            },
-            permeability: r.permeability,
-            pressure_drop: self.spec.pressure_drop * scale,
+            time_s: solve.time_s,
         };
-        self.last = Some((r.velocity, r.pressure));
+        self.solves.push(record);
+        let scale = self.darcy_velocity / (r.flow_rate / solve.case.bulk_area());
+        let flow = CellCentredFlow::new(
+            fluid,
+            &r.velocity,
+            scale,
+            r.permeability,
+            self.spec.pressure_drop * scale,
+        );
+        self.last = voxel.then(|| (r.velocity.clone(), r.pressure.clone()));
+        if self.first.is_none() {
+            self.first = Some(solve);
+        }
         Ok(Box::new(flow))
     }
 }
@@ -183,21 +201,22 @@ mod tests {
     use super::*;
 
     #[test]
-    fn trilinear_between_voxel_centres() {
-        // u_x = i (voxel index) on a 3 x 2 x 1 grid of 2 m voxels.
-        let dims = [3, 2, 1];
-        let u: Vec<Vec3> = (0..6).map(|n| [(n % 3) as f64, 0.0, 0.0]).collect();
-        let f = VoxelCentreVelocity {
-            dims,
-            h: 2.0,
-            u,
-            scale: 0.5,
+    fn resolve_folders_sit_beside_the_clean_bed_case() {
+        let foam = Openfoam {
+            bin_dir: PathBuf::new(),
+            wm_project_dir: PathBuf::new(),
+            gmsh: None,
         };
-        // Centre of voxel 1 (x = 3 m): 1; halfway to voxel 2 (x = 4 m): 1.5; beyond the last
-        // centre: clamped to 2. Times the scale 0.5.
-        assert_eq!(f.velocity([3.0, 1.0, 1.0])[0], 0.5);
-        assert_eq!(f.velocity([4.0, 2.0, 1.0])[0], 0.75);
-        assert_eq!(f.velocity([5.9, 3.9, 1.9])[0], 1.0);
-        assert_eq!(f.velocity([0.0, 0.0, 0.0])[0], 0.0);
+        let f = OpenfoamFlow::new(
+            foam,
+            CaseSpec::default(),
+            PathBuf::from("out/cases/openfoam_x"),
+            1e-4,
+        );
+        assert_eq!(f.case_dir(0), PathBuf::from("out/cases/openfoam_x"));
+        assert_eq!(
+            f.case_dir(2),
+            PathBuf::from("out/cases/openfoam_x_resolve2")
+        );
     }
 }

@@ -2,7 +2,7 @@
 //! cases where OpenFOAM runs, run.sh, job.sbatch), a job array for sweeps; and
 //! `poretrap collect`, which gathers their results into one table. Scripts come from `hpc`.
 
-use super::flow_stage::case_spec;
+use super::flow_stage::{case_spec, openfoam_case_dir};
 use super::load::load_pore_mask;
 use super::output::{write_atomic, write_json};
 use super::plan::{FlowDrive, FlowSolverKind, Plan};
@@ -92,10 +92,11 @@ fn write_case_folder(dir: &Path, v: &Variant, sweep: bool) -> Result<JobSpec> {
         for &axis in &plan.flow.axes {
             let space = PoreSpace::analyse(&mask, axis).context("flow.axis")?;
             let spec = case_spec(&plan.flow, axis, dp, PathBuf::from(DEBIAN_WM_PROJECT_DIR))?;
-            let name = format!("openfoam_{axis}");
-            write_case(&dir.join(&name), &space.fluid, &spec)
-                .with_context(|| format!("writing the OpenFOAM case {name}"))?;
-            openfoam_cases.push(format!("{name}/"));
+            // the same folder name as in a run's cases/ (openfoam_<axis>, openfoam_gmsh_<axis>)
+            let case = openfoam_case_dir(Path::new("cases"), plan.flow.mesh, axis);
+            write_case(&dir.join(&case), &space.fluid, &spec)
+                .with_context(|| format!("writing the OpenFOAM case {}", case.display()))?;
+            openfoam_cases.push(format!("{}/", case.display()));
         }
     }
     let job = JobSpec {

@@ -2,19 +2,19 @@
 //! OpenFOAM's simpleFoam on the voxel hex mesh; both give the same [`FlowOutcome`].
 
 use super::plan::{FlowDrive, FlowMeshKind, FlowPlan, FlowSolverKind, SideCondition};
-use crate::foam::case::{write_case, CaseSpec};
-use crate::foam::run::{run_case, CheckMeshSummary, Openfoam, RunOptions};
+use crate::coupling::openfoam::{solve_case, FoamSolve};
+use crate::foam::case::CaseSpec;
+use crate::foam::run::{CheckMeshSummary, Openfoam};
 use crate::foam::tet_case::{MeshRoute, TetMesh};
-use crate::geom::{volume, Axis};
+use crate::geom::Axis;
 use crate::image::voxel::PoreMask;
 use crate::mesh::surface::SurfaceCheck;
 use crate::mesh::voxel_hex;
 use crate::native::stokes::{self, Drive, FluidField, Sides, StokesParams};
-use crate::proc::supervise::Cancel;
 use crate::progress::Stage;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// 1 mD in m².
 pub const MILLIDARCY_M2: f64 = 9.869233e-16;
@@ -232,34 +232,35 @@ pub fn case_spec(
     })
 }
 
+/// The folder of the OpenFOAM case of `mesh` along `axis`, under a run's (or an exported
+/// folder's) `cases_dir`: `openfoam_<axis>` (voxel route) or `openfoam_gmsh_<axis>`. `run` and
+/// `export` both name their cases by this.
+pub fn openfoam_case_dir(cases_dir: &Path, mesh: FlowMeshKind, axis: Axis) -> PathBuf {
+    cases_dir.join(match mesh {
+        FlowMeshKind::Voxel => format!("openfoam_{axis}"),
+        FlowMeshKind::Gmsh => format!("openfoam_gmsh_{axis}"),
+    })
+}
+
+/// The OpenFOAM installation and the case settings of `flow` along `axis`.
+pub fn openfoam_setup(flow: &FlowPlan, axis: Axis) -> Result<(Openfoam, CaseSpec)> {
+    let FlowDrive::PressureDrop(pressure_drop) = flow.drive else {
+        bail!("flow.body_force: the OpenFOAM route is driven by a pressure drop");
+    };
+    let foam = Openfoam::locate(flow.openfoam_dir.as_deref(), None, flow.processes > 1)?;
+    let spec = case_spec(flow, axis, pressure_drop, foam.wm_project_dir.clone())?;
+    Ok((foam, spec))
+}
+
 fn solve_openfoam(
     fluid: &PoreMask,
     flow: &FlowPlan,
     axis: Axis,
     cases_dir: &Path,
 ) -> Result<FlowOutcome> {
-    let FlowDrive::PressureDrop(pressure_drop) = flow.drive else {
-        bail!("flow.body_force: the OpenFOAM route is driven by a pressure drop");
-    };
-    let foam = Openfoam::locate(flow.openfoam_dir.as_deref(), None, flow.processes > 1)?;
-    let spec = case_spec(flow, axis, pressure_drop, foam.wm_project_dir.clone())?;
-    let dir = cases_dir.join(match flow.mesh {
-        FlowMeshKind::Voxel => format!("openfoam_{axis}"),
-        FlowMeshKind::Gmsh => format!("openfoam_gmsh_{axis}"),
-    });
-    let case = write_case(&dir, fluid, &spec)
-        .with_context(|| format!("writing the OpenFOAM case {}", dir.display()))?;
+    let (foam, spec) = openfoam_setup(flow, axis)?;
+    let dir = openfoam_case_dir(cases_dir, flow.mesh, axis);
     let stage = Stage::start(&format!("OpenFOAM simpleFoam along {axis}"));
-    let start = std::time::Instant::now();
-    let runtime = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .context("starting the process supervisor")?;
-    // Ctrl-C kills the solver's whole process group and keeps the case.
-    let cancel = {
-        let _inside = runtime.enter();
-        Cancel::on_ctrl_c()
-    };
     let mut progress = |p: &crate::foam::run::Progress| {
         if p.iteration % 10 == 0 {
             stage.note(&format!(
@@ -268,52 +269,47 @@ fn solve_openfoam(
             ));
         }
     };
-    let result = runtime.block_on(run_case(
+    let solve = solve_case(
         &foam,
-        &case,
-        RunOptions {
-            progress: Some(&mut progress),
-            ..RunOptions::default()
-        },
-        &cancel,
-    ))?;
+        &dir,
+        fluid,
+        &spec,
+        None,
+        Some(&mut progress),
+        &format!("flow (OpenFOAM, axis {axis})"),
+    )?;
     stage.finish();
-    if !result.stagnated {
-        bail!(
-            "flow (OpenFOAM, axis {axis}): the flow rate did not stagnate within {} iterations; the case is kept in {}",
-            result.iterations,
-            dir.display()
-        );
-    }
-    let area = volume(fluid.dims) as f64 / fluid.dims[axis.index()] as f64
-        * fluid.voxel_size
-        * fluid.voxel_size;
-    Ok(FlowOutcome {
+    Ok(outcome_of_openfoam(&solve))
+}
+
+/// The run's flow outputs of one OpenFOAM solve.
+pub fn outcome_of_openfoam(solve: &FoamSolve) -> FlowOutcome {
+    let (case, result) = (&solve.case, &solve.result);
+    let axis = case.spec.axis;
+    let voxel = matches!(case.spec.mesh, MeshRoute::Voxel);
+    FlowOutcome {
         permeability: Permeability::new(axis, result.permeability),
         summary: FlowSummary {
             axis,
             solver: "openfoam",
             flow_rate_m3_s: result.flow_rate,
-            darcy_velocity_m_s: result.flow_rate / area,
+            darcy_velocity_m_s: result.flow_rate / case.bulk_area(),
             fluid_voxels: case.fluid_voxels,
             iterations: result.iterations as usize,
             converged: result.stagnated,
             final_residual: None,
             bytes_per_fluid_voxel: None,
-            case_dir: Some(dir.display().to_string()),
+            case_dir: Some(case.dir.display().to_string()),
             mesh: Some(MeshReport {
-                route: match flow.mesh {
-                    FlowMeshKind::Voxel => "voxel",
-                    FlowMeshKind::Gmsh => "gmsh",
-                },
+                route: if voxel { "voxel" } else { "gmsh" },
                 check_mesh: result.mesh.clone(),
                 surface: case.surface.clone(),
                 gmsh_script: result.gmsh_script.clone(),
             }),
-            time_s: start.elapsed().as_secs_f64(),
+            time_s: solve.time_s,
         },
-        dims: fluid.dims,
-        voxel_size: fluid.voxel_size,
+        dims: case.dims,
+        voxel_size: case.voxel_size,
         cell_velocity: result
             .velocity
             .iter()
@@ -330,5 +326,5 @@ fn solve_openfoam(
                 relative_residual: None,
             })
             .collect(),
-    })
+    }
 }

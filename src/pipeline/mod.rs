@@ -3,7 +3,6 @@
 pub mod checkpoint;
 pub mod export;
 pub mod flow_stage;
-pub mod foam_flow;
 pub mod inspect;
 pub mod load;
 pub mod output;

@@ -3,13 +3,16 @@
 //! run goes so that `poretrap post` can analyse an interrupted run.
 
 use super::checkpoint::CheckpointOptions;
-use super::flow_stage::{stokes_params, FlowOutcome};
-use super::foam_flow::FoamFlow;
+use super::flow_stage::{
+    openfoam_case_dir, openfoam_setup, outcome_of_native, outcome_of_openfoam, stokes_params,
+    FlowOutcome,
+};
 use super::output::{write_atomic, write_json};
 use super::particle_frames::FrameWriter;
 use super::plan::{FlowPlan, FlowSolverKind, ParticlePlan, ParticleSolverKind};
 use super::post_stage::SAMPLE_FILE;
 use crate::coupling::native::{NativeFlow, NativeParticles};
+use crate::coupling::openfoam::{FoamSolveRecord, OpenfoamFlow};
 use crate::coupling::run::{run_loop_from, AtBoundary, IntervalRecord, LoopState, Schedule};
 use crate::coupling::{FlowSolver, ParticleSolver, ParticleWork};
 use crate::geom::Axis;
@@ -65,18 +68,21 @@ pub fn run_particles(
         bail!("--resume: checkpoints are written by native flow + native particle runs only");
     }
     let mut native_flow: Option<NativeFlow> = None;
-    let mut foam_flow: Option<FoamFlow> = None;
+    let mut foam_flow: Option<OpenfoamFlow> = None;
     let flow_solver: &mut dyn FlowSolver = match flow_plan.solver {
         FlowSolverKind::Native => native_flow.insert(NativeFlow::new(
             stokes_params(flow_plan, axis),
             particles.darcy_velocity,
         )),
-        FlowSolverKind::OpenFoam => foam_flow.insert(FoamFlow::new(
-            flow_plan.clone(),
-            axis,
-            particles.darcy_velocity,
-            cases_dir.to_path_buf(),
-        )),
+        FlowSolverKind::OpenFoam => {
+            let (foam, spec) = openfoam_setup(flow_plan, axis)?;
+            foam_flow.insert(OpenfoamFlow::new(
+                foam,
+                spec,
+                openfoam_case_dir(cases_dir, flow_plan.mesh, axis),
+                particles.darcy_velocity,
+            ))
+        }
     };
     let stage = Stage::start(&format!("clean-bed flow along {axis}"));
     let flow = flow_solver.solve(fluid)?;
@@ -196,12 +202,24 @@ pub fn run_particles(
         Some(lg) => Some(lg.close().context("particles (LIGGGHTS): closing")?),
         None => None,
     };
-    let clean_flow = match (&native_flow, foam_flow.as_mut()) {
-        (Some(n), _) => n.last_field().map(super::flow_stage::outcome_of_native),
-        (None, Some(f)) => f.first.take(),
+    let clean_flow = match (&native_flow, &foam_flow) {
+        (Some(n), _) => n.last_field().map(outcome_of_native),
+        (None, Some(f)) => f.first_solve().map(outcome_of_openfoam),
         (None, None) => None,
     }
     .context("particles: the clean-bed flow is missing")?;
+    if let Some(f) = &foam_flow {
+        // the warm start's saving, solve by solve (the clean bed starts from rest)
+        write_atomic(
+            &out.join("tables").join(format!("flow_solves_{axis}.csv")),
+            flow_solves_csv(&f.solves, out).as_bytes(),
+        )?;
+        if !crate::progress::is_quiet() {
+            for (n, s) in f.solves.iter().enumerate() {
+                eprintln!("{}", flow_solve_line(n, s, out));
+            }
+        }
+    }
     let work = WorkReport {
         work: run.particle_work,
         particle_steps_per_s_per_thread: run.particle_work.steps_per_s_per_thread(),
@@ -302,4 +320,44 @@ pub fn intervals_csv(intervals: &[IntervalRecord]) -> String {
         ));
     }
     csv
+}
+
+/// A case folder as the run shows it: relative to the run folder `out` when inside it.
+fn shown_case(dir: &Path, out: &Path) -> String {
+    dir.strip_prefix(out).unwrap_or(dir).display().to_string()
+}
+
+/// tables/flow_solves_<axis>.csv: one row per OpenFOAM solve of a coupled run.
+pub fn flow_solves_csv(solves: &[FoamSolveRecord], out: &Path) -> String {
+    let mut csv = String::from("solve,start,iterations,cells,permeability_m2,time_s,case\n");
+    for (n, s) in solves.iter().enumerate() {
+        csv.push_str(&format!(
+            "{n},{},{},{},{:e},{:.3},{}\n",
+            if s.warm_start { "warm" } else { "cold" },
+            s.iterations,
+            s.cells,
+            s.permeability,
+            s.time_s,
+            shown_case(&s.case_dir, out)
+        ));
+    }
+    csv
+}
+
+/// The run log's line for one OpenFOAM solve.
+fn flow_solve_line(n: usize, s: &FoamSolveRecord, out: &Path) -> String {
+    let what = if n == 0 {
+        "clean bed".to_string()
+    } else {
+        format!("re-solve {n}")
+    };
+    format!(
+        "OpenFOAM {what}: {} start, {} iterations, {} cells, k = {:.4e} m2, {:.1} s ({})",
+        if s.warm_start { "warm" } else { "cold" },
+        s.iterations,
+        s.cells,
+        s.permeability,
+        s.time_s,
+        shown_case(&s.case_dir, out)
+    )
 }

@@ -383,3 +383,78 @@ fn sc_cell_c0216_timing() {
         2.0 / (9.0 * c * k_over_a2)
     );
 }
+
+/// Native and OpenFOAM on throats one and two voxels wide (`zigzag`: a 2 x 2 duct that steps
+/// one voxel sideways every `3 r` voxels, refined by r).
+fn native_k(m: &PoreMask) -> f64 {
+    use poretrap::native::stokes::{solve, Drive, Sides, StokesParams};
+    let params = StokesParams {
+        axis: Axis::X,
+        drive: Drive::PressureDrop { pa: 1.0 },
+        sides: Sides::Wall,
+        viscosity: 1e-3,
+        tolerance: 1e-9,
+        max_iterations: 20_000,
+        ..StokesParams::default()
+    };
+    let f = solve(m, &params, None, &mut |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    assert!(f.converged);
+    f.permeability_m2
+}
+
+fn zigzag(r: usize, h: f64) -> PoreMask {
+    mask([12 * r, 8 * r, 4 * r], h / r as f64, |i, j, k| {
+        let (i, j, k) = (i / r, j / r, k / r);
+        (1..=2).contains(&k) && (1 + i / 3..=2 + i / 3).contains(&j)
+    })
+}
+
+/// The two solvers put the pressure drop over the same length, the walls at the same place and
+/// impose the same inlet/outlet conditions: on a straight 2 x 2 duct both give the discrete
+/// value h²/16 exactly (one cell row each side of the axis: u = G h²/(4μ); the continuum duct
+/// is 0.0351443 (2h)² / (4h)², so both are 78 % high at two voxels). Where a throat turns at a
+/// voxel step they differ: the staggered native grid has no viscous stress on the velocity
+/// normal to a wall face, OpenFOAM's cell-centred noSlip applies the full wall gradient to every
+/// component, so OpenFOAM's throat is more resistive. Measured: +11.8 % native over OpenFOAM on
+/// the zigzag at r = 1, +5.6 % at r = 2 (+2.3 % at r = 4): a discretisation difference that
+/// halves with each refinement, not a convention mismatch.
+#[test]
+fn narrow_throats_straight_agree_exactly_steps_differ_by_discretisation() {
+    let Some(foam) = openfoam("narrow_throats") else {
+        return;
+    };
+    let h = 1e-6;
+    let duct = mask([8, 4, 4], h, |_, j, k| {
+        (1..=2).contains(&j) && (1..=2).contains(&k)
+    });
+    let (_, r) = solve(&foam, "duct2", &duct, &spec(Axis::X, SideCondition::Wall));
+    let discrete = h * h / 16.0;
+    let kn = native_k(&duct);
+    eprintln!(
+        "2 x 2 duct: OpenFOAM {:e}, native {kn:e}, discrete h^2/16 = {discrete:e}",
+        r.permeability
+    );
+    assert!((r.permeability / discrete - 1.0).abs() < 1e-6);
+    assert!((kn / discrete - 1.0).abs() < 1e-6);
+    let mut diff = Vec::new();
+    for refine in [1, 2] {
+        let m = zigzag(refine, h);
+        let (_, r) = solve(
+            &foam,
+            &format!("zigzag_r{refine}"),
+            &m,
+            &spec(Axis::X, SideCondition::Wall),
+        );
+        assert!(r.stagnated);
+        let kn = native_k(&m);
+        let d = kn / r.permeability - 1.0;
+        eprintln!(
+            "zigzag r = {refine}: native {kn:e}, OpenFOAM {:e}, native/OpenFOAM - 1 = {:+.2} %",
+            r.permeability,
+            100.0 * d
+        );
+        diff.push(d);
+    }
+    assert!(diff[0] > 0.05, "{diff:?}");
+    assert!(diff[1] > 0.0 && diff[1] < 0.6 * diff[0], "{diff:?}");
+}

@@ -409,8 +409,8 @@ fn zigzag(r: usize, h: f64) -> PoreMask {
     })
 }
 
-/// The two solvers put the pressure drop over the same length, the walls at the same place and
-/// impose the same inlet/outlet conditions: on a straight 2 x 2 duct both give the discrete
+/// The two solvers put the pressure drop over the same length and the walls at the same place:
+/// on a straight 2 x 2 duct (no tangential flow at the inlet and outlet) both give the discrete
 /// value h²/16 exactly (one cell row each side of the axis: u = G h²/(4μ); the continuum duct
 /// is 0.0351443 (2h)² / (4h)², so both are 78 % high at two voxels). Where a throat turns at a
 /// voxel step they differ: the staggered native grid has no viscous stress on the velocity

@@ -46,7 +46,9 @@ const TOOLS: &[ToolSpec] = &[
     ToolSpec {
         role: "DEM particle solver",
         program: "liggghts",
-        args: &["-h"],
+        // LIGGGHTS opens log.liggghts in the working directory before it reads `-h`, unless
+        // told otherwise first.
+        args: &["-log", "none", "-h"],
         debian_package: "liggghts",
     },
     ToolSpec {
@@ -152,4 +154,33 @@ pub fn render(reports: &[ToolReport]) -> String {
         "The native path (voxel Stokes solver + DEM) is built in and needs none of these.\n",
     );
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The LIGGGHTS probe leaves nothing in the working directory (it used to write
+    /// log.liggghts wherever `poretrap doctor` or the suite ran).
+    #[test]
+    fn the_liggghts_probe_writes_no_log_file() {
+        let Some(path) = find_on_path("liggghts", None) else {
+            return;
+        };
+        let spec = TOOLS.iter().find(|t| t.program == "liggghts").unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let out = std::process::Command::new(path)
+            .args(spec.args)
+            .current_dir(dir.path())
+            .stdin(std::process::Stdio::null())
+            .output()
+            .unwrap();
+        let banner = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            version_from_banner("liggghts", &banner).is_some(),
+            "{banner}"
+        );
+        let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert!(left.is_empty(), "{left:?}");
+    }
 }

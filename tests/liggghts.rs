@@ -52,7 +52,7 @@ fn setup(dir: &Path) -> LiggghtsSetup {
         case_dir: dir.to_path_buf(),
         closed: [false; 3],
         grain_walls: false,
-        journal_until: 0.0,
+        wall_mesh: poretrap::liggghts::deck::WallMesh::Surface,
         library: None,
     }
 }
@@ -216,16 +216,12 @@ fn a_liggghts_error_shows_the_command_and_the_screen_tail_and_keeps_the_case() {
     }
 }
 
-/// `poretrap run` with `particles.solver: liggghts` on a small sphere array, native and
-/// OpenFOAM-free: exact mass balance, one events.csv row per injected particle, and the case
-/// folder (deck, walls, journal, Allrun) kept in the run folder.
-#[test]
-fn a_manifest_run_with_liggghts_balances_and_keeps_its_case() {
-    if !have_liggghts() {
-        return;
-    }
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
+/// A small sphere array run by `poretrap run` with `particles.solver: liggghts` and flow from
+/// `flow_solver`; returns the run folder after checking what every such run must show: exact
+/// mass balance, one events.csv row per injected particle, the case folder (deck, walls,
+/// journal, Allrun) kept, the surface wall mesh reported, and the by-hand rerun (Allrun) of the
+/// whole run ending on poretrap's final particles.
+fn liggghts_run(d: &Path, flow_solver: &str, pore_volumes: f64) -> serde_json::Value {
     let exe = env!("CARGO_BIN_EXE_poretrap");
     let gen = std::process::Command::new(exe)
         .args(["generate", "sc-array", "--solid-fraction", "0.3"])
@@ -244,9 +240,12 @@ fn a_manifest_run_with_liggghts_balances_and_keeps_its_case() {
     assert!(gen.status.success(), "{gen:?}");
     std::fs::write(
         d.join("m.yaml"),
-        "version: 1\nname: lg\nseed: 5\nimage: { path: sc.mhd }\nflow: { sides: wall }\n\
-         particles: { solver: liggghts, diameter: 8 um, concentration: 5 %, gravity: false }\n\
-         coupling: { darcy_velocity: 1 mm/s, pore_volumes: 0.3 }\n",
+        format!(
+            "version: 1\nname: lg\nseed: 5\nimage: {{ path: sc.mhd }}\n\
+             flow: {{ solver: {flow_solver}, sides: wall }}\n\
+             particles: {{ solver: liggghts, diameter: 8 um, concentration: 5 %, gravity: false }}\n\
+             coupling: {{ darcy_velocity: 1 mm/s, pore_volumes: {pore_volumes}, flow_update: 0.5 }}\n"
+        ),
     )
     .unwrap();
     let run = std::process::Command::new(exe)
@@ -274,7 +273,18 @@ fn a_manifest_run_with_liggghts_balances_and_keeps_its_case() {
     );
     let events = std::fs::read_to_string(d.join("out/events.csv")).unwrap();
     assert_eq!(events.lines().count() as u64, 1 + n("injected"));
-    assert!(f["exchange"]["exchanges"].as_u64().unwrap() > 0);
+    let x = &f["exchange"];
+    assert!(x["exchanges"].as_u64().unwrap() > 0);
+    let w = &x["walls"];
+    assert_eq!(w["kind"], "surface", "{w}");
+    assert!(
+        w["triangles"].as_u64().unwrap() < w["triangles_undecimated"].as_u64().unwrap(),
+        "{w}"
+    );
+    assert!(
+        w["wall_deviation"]["max_abs"].as_f64().unwrap() < 0.6,
+        "{w}"
+    );
     let case = d.join("out/cases/liggghts");
     for file in [
         "in.liggghts",
@@ -282,11 +292,73 @@ fn a_manifest_run_with_liggghts_balances_and_keeps_its_case() {
         "in.byhand",
         "Allrun",
         "journal.liggghts",
+        "final.poretrap",
         "screen.liggghts",
+        "log.liggghts",
     ] {
         assert!(case.join(file).is_file(), "{file} missing");
     }
     let deck = std::fs::read_to_string(case.join("in.liggghts")).unwrap();
     assert!(deck.contains("fix             cfd2 all couple/cfd/force/implicit"));
     assert!(deck.contains("atom_modify     map array sort 0 0.0"));
+    // The by-hand rerun replays every interval and ends where poretrap ended.
+    let index = std::fs::read_to_string(case.join("journal.liggghts")).unwrap();
+    let intervals = index.lines().filter(|l| l.starts_with("include")).count();
+    assert!(intervals > 5, "{index}");
+    let byhand = std::process::Command::new("sh")
+        .arg(case.join("Allrun"))
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&byhand.stdout).into_owned();
+    assert!(
+        byhand.status.success(),
+        "{said}{}",
+        String::from_utf8_lossy(&byhand.stderr)
+    );
+    let line = said
+        .lines()
+        .find(|l| l.starts_with("compared with final.poretrap"))
+        .unwrap_or_else(|| panic!("{said}"));
+    let num = |key: &str| -> f64 {
+        let at = line.find(key).unwrap() + key.len();
+        line[at..]
+            .split(' ')
+            .next()
+            .unwrap()
+            .trim_end_matches(',')
+            .parse()
+            .unwrap()
+    };
+    let atoms = n("retained") + n("in_flight");
+    assert!(
+        line.contains(&format!(": {atoms} vs {atoms} particles")),
+        "{line}"
+    );
+    assert!(num("max |dx| = ") <= 1e-12, "{line}");
+    assert!(num("max |dv| = ") <= 1e-9, "{line}");
+    r
+}
+
+/// Native flow × LIGGGHTS particles.
+#[test]
+fn a_manifest_run_with_liggghts_balances_and_reruns_by_hand() {
+    if !have_liggghts() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let r = liggghts_run(dir.path(), "native", 0.3);
+    assert_eq!(r["flow"][0]["solver"], "native", "{}", r["flow"]);
+}
+
+/// OpenFOAM flow × LIGGGHTS particles, the fully external pair, on the same small scene.
+#[test]
+fn openfoam_flow_with_liggghts_particles_balances_and_reruns_by_hand() {
+    if !have_liggghts() || poretrap::proc::probe::find_on_path("simpleFoam", None).is_none() {
+        println!("skipping: needs LIGGGHTS and OpenFOAM (simpleFoam)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let r = liggghts_run(dir.path(), "openfoam", 0.1);
+    assert_eq!(r["flow"][0]["solver"], "openfoam", "{}", r["flow"]);
+    assert!(dir.path().join("out/cases").read_dir().unwrap().count() >= 2);
 }

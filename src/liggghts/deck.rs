@@ -2,7 +2,7 @@
 //! `in.byhand` and `Allrun` for a rerun by hand. Values are written with comments saying where
 //! they came from.
 
-use super::stl::{voxel_surface_stl, SurfaceCounts};
+use super::stl::{surface_walls, voxel_walls, WallReport};
 use crate::foam::template::{render, TemplateError, Vars};
 use crate::image::voxel::PoreMask;
 use crate::native::dem::{contact_step, DemParams};
@@ -20,6 +20,26 @@ pub const MIN_MESH_SPAN: f64 = 1.2e-4;
 /// Name of the wall mesh inside the case folder.
 pub const WALLS_STL: &str = "walls.stl";
 
+/// The wall mesh LIGGGHTS is given (manifest `particles.liggghts_walls`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WallMesh {
+    /// The native DEM's wall (φ = 0 by marching cubes), decimated to within
+    /// [`WALL_TOLERANCE`] voxels of it.
+    Surface,
+    /// The voxel staircase.
+    Voxel,
+}
+
+/// Largest |φ| on the decimated surface wall, voxels. Measured on the 3 × 16³ sphere array
+/// (BENCHMARKS.md): the zero set of φ carries the voxel staircase as bumps of 0.3–0.5 voxel, and
+/// below 0.5 the decimation keeps them (0.3: 16,432 triangles; 0.4: 10,757; 0.5: 5,398, against
+/// 31,436 for the merged voxel staircase). A particle of radius 2 voxels touching the native wall
+/// is then 0.13 ± 0.18 voxel from this mesh (the voxel staircase: −0.25 ± 0.29), and LIGGGHTS'
+/// cost per step is proportional to the triangles (FixWallGran::post_force_mesh visits every
+/// triangle's contact list every step).
+pub const WALL_TOLERANCE: f64 = 0.5;
+
 /// What the deck is built from.
 #[derive(Clone, Debug)]
 pub struct DeckSpec {
@@ -29,6 +49,8 @@ pub struct DeckSpec {
     pub closed: [bool; 3],
     /// Whether the solid voxels of the mask are walls (false: a box of fluid only).
     pub grain_walls: bool,
+    /// Which wall mesh.
+    pub wall_mesh: WallMesh,
     /// Fastest fluid speed the particles meet, m/s (for the impact speed of the time step).
     pub max_fluid_speed: f64,
     /// Steps between thermo lines.
@@ -45,8 +67,8 @@ pub struct Deck {
     pub dt: f64,
     /// Box margin beyond the image on every face, m.
     pub margin: f64,
-    /// Triangles of the wall mesh (None: no grain walls).
-    pub walls: Option<SurfaceCounts>,
+    /// The wall mesh and its deviation from the native wall (None: no grain walls).
+    pub walls: Option<WallReport>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -166,7 +188,14 @@ pub fn write_deck(dir: &Path, mask: &PoreMask, spec: &DeckSpec) -> Result<Deck, 
     }
     let mut walls = None;
     if spec.grain_walls {
-        let (mut stl, counts) = voxel_surface_stl(mask, spec.closed, "pore_walls");
+        let radius = 0.5 * dmin / h;
+        let (mut stl, counts) = match spec.wall_mesh {
+            WallMesh::Surface => {
+                let range = (radius, 0.5 * dmax / h);
+                surface_walls(mask, spec.closed, WALL_TOLERANCE, range, "pore_walls")
+            }
+            WallMesh::Voxel => voxel_walls(mask, spec.closed, radius, "pore_walls"),
+        };
         if counts.triangles == 0 {
             return Err(DeckError::NoWalls);
         }
@@ -188,11 +217,28 @@ pub fn write_deck(dir: &Path, mask: &PoreMask, spec: &DeckSpec) -> Result<Deck, 
             );
         }
         write(&dir.join(WALLS_STL), &stl)?;
+        let what = match spec.wall_mesh {
+            WallMesh::Surface => format!(
+                "the native DEM's wall (zero level set of its signed distance, marching\n# cubes, {} triangles) decimated to {} triangles within {} voxel of it; measured: |phi| on\n# the mesh {:.3} voxel at most ({:.3} rms), smallest angle {:.1} deg; a particle of radius\n# {:.2} voxels touching the native wall is {:+.3} voxel from this mesh on average ({:.3} at most)",
+                counts.triangles_undecimated.unwrap_or(0),
+                counts.triangles,
+                WALL_TOLERANCE,
+                counts.wall_deviation.max_abs,
+                counts.wall_deviation.rms,
+                counts.min_angle_deg,
+                counts.contact_radius,
+                counts.contact_deviation.mean,
+                counts.contact_deviation.max_abs
+            ),
+            WallMesh::Voxel => format!(
+                "the voxel boundary of the pore space ({} triangles)",
+                counts.triangles
+            ),
+        };
         v.set(
             "walls_note",
             format!(
-                "{WALLS_STL}, the voxel boundary of the pore space ({} triangles, in voxel units,\n# scaled by the voxel size); box faces normal to {} are walls too, inlet/outlet open.{pad_note}",
-                counts.triangles,
+                "{WALLS_STL}, {what}; in voxel units,\n# scaled by the voxel size; box faces normal to {} are walls too, inlet/outlet open.{pad_note}",
                 closed_names(spec.closed)
             ),
         );
@@ -214,7 +260,6 @@ pub fn write_deck(dir: &Path, mask: &PoreMask, spec: &DeckSpec) -> Result<Deck, 
     write(&dir.join("in.liggghts"), &render("in.liggghts", DECK, &v)?)?;
     let mut b = Vars::new();
     b.set("name", spec.name.clone())
-        .set("journal_intervals", "1")
         .set("dump_every", spec.dump_every.to_string());
     write(&dir.join("in.byhand"), &render("in.byhand", BYHAND, &b)?)?;
     let allrun = dir.join("Allrun");

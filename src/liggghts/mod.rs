@@ -10,12 +10,14 @@
 //!   ends only the child, and poretrap reports the command and the tail of LIGGGHTS' screen file;
 //! - `solver`: the drag exchange (`couple/cfd` in mpi mode + `couple/cfd/force/implicit`), and
 //!   the shared native code for injection, exits, capture and the event record;
+//! - `journal`: every command sent, one file per coupling interval, which `in.byhand` replays;
 //! - `dump`: reader of the by-hand run's custom dumps.
 
 pub mod api;
 pub mod client;
 pub mod deck;
 pub mod dump;
+pub mod journal;
 pub mod solver;
 pub mod stl;
 pub mod wire;

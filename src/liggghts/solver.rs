@@ -20,7 +20,9 @@
 //! overlaps are ~1e-4 a under drag-sized forces, and the STL and φ agree on flat faces).
 
 use super::client::{Worker, WorkerError};
-use super::deck::{write_deck, Deck, DeckError, DeckSpec};
+use super::deck::{write_deck, Deck, DeckError, DeckSpec, WallMesh};
+use super::journal::{write_atomic, Journal, FINAL_STATE};
+use super::stl::WallReport;
 use super::wire::{Request, State};
 use crate::coupling::{Balance, ParticleSolver, SolvedFlow};
 use crate::geom::Axis;
@@ -47,8 +49,8 @@ pub struct LiggghtsSetup {
     pub closed: [bool; 3],
     /// Solid voxels are walls (false: a box of fluid).
     pub grain_walls: bool,
-    /// Commands sent before this time (s) are kept in `journal.liggghts` for the by-hand rerun.
-    pub journal_until: f64,
+    /// Which wall mesh LIGGGHTS gets.
+    pub wall_mesh: WallMesh,
     /// Library file to load instead of libliggghts.so.3 (`PORETRAP_LIBLIGGGHTS` for the worker).
     pub library: Option<PathBuf>,
 }
@@ -65,6 +67,11 @@ pub enum LiggghtsError {
     OutOfStep(String),
     #[error("LIGGGHTS particles: non-finite particle state at t = {0:e} s")]
     NonFinite(f64),
+    #[error("writing the LIGGGHTS journal {path}: {source}")]
+    Journal {
+        path: String,
+        source: std::io::Error,
+    },
 }
 
 /// What the exchanges cost.
@@ -80,6 +87,8 @@ pub struct ExchangeStats {
     pub run_seconds: f64,
     /// Whole `advance` calls, s.
     pub total_seconds: f64,
+    /// The wall mesh LIGGGHTS was given and its deviation from the native wall.
+    pub walls: Option<WallReport>,
 }
 
 impl ExchangeStats {
@@ -112,8 +121,8 @@ pub struct LiggghtsParticles {
     steps_done: u64,
     setup_needed: bool,
     cells: CellList,
-    journal: Option<String>,
-    journal_until: f64,
+    /// Commands of the current coupling interval, for the by-hand rerun (see [`Journal`]).
+    journal: Journal,
     pub stats: ExchangeStats,
 }
 
@@ -142,11 +151,13 @@ impl LiggghtsParticles {
             params: params.clone(),
             closed: setup.closed,
             grain_walls: setup.grain_walls,
+            wall_mesh: setup.wall_mesh,
             max_fluid_speed,
             thermo_every: 0,
             dump_every: 1000,
         };
         let deck = write_deck(&setup.case_dir, mask, &spec)?;
+        let walls = deck.walls.clone();
         let mut worker = Worker::start(
             &setup.worker_exe,
             &setup.case_dir,
@@ -170,11 +181,11 @@ impl LiggghtsParticles {
             steps_done: 0,
             setup_needed: true,
             cells: CellList::default(),
-            journal: Some(String::from(
-                "# Commands poretrap sent to LIGGGHTS after `include in.liggghts` (see in.byhand).\n",
-            )),
-            journal_until: setup.journal_until,
-            stats: ExchangeStats::default(),
+            journal: Journal::new(setup.case_dir.clone()),
+            stats: ExchangeStats {
+                walls,
+                ..ExchangeStats::default()
+            },
         })
     }
 
@@ -194,10 +205,7 @@ impl LiggghtsParticles {
     }
 
     fn send(&mut self, line: &str) -> Result<(), LiggghtsError> {
-        if let Some(j) = self.journal.as_mut() {
-            j.push_str(line);
-            j.push('\n');
-        }
+        self.journal.line(line);
         self.worker.command(line)?;
         Ok(())
     }
@@ -270,9 +278,7 @@ impl LiggghtsParticles {
         }
         self.send(&line)?;
         let n = tags.len();
-        if let Some(j) = self.journal.as_mut() {
-            j.push_str("velocity frozen set 0 0 0\n");
-        }
+        self.journal.line("velocity frozen set 0 0 0");
         self.worker.ok(&Request::SetVelocity {
             tags,
             v: vec![0.0; 3 * n],
@@ -460,24 +466,8 @@ impl LiggghtsParticles {
             ));
             uf.extend_from_slice(&um);
         }
-        if let Some(j) = self.journal.as_mut() {
-            if self.setup_needed {
-                j.push_str("run 0 pre yes post no\n");
-            }
-            for k in 0..n {
-                let _ = writeln!(
-                    j,
-                    "set atom {} property/atom Ksl {}\nset atom {} property/atom uf {} {} {}",
-                    tags[k],
-                    e(ksl[k]),
-                    tags[k],
-                    e(uf[3 * k]),
-                    e(uf[3 * k + 1]),
-                    e(uf[3 * k + 2])
-                );
-            }
-            let _ = writeln!(j, "run {steps} pre no post no");
-        }
+        self.journal
+            .exchange(self.setup_needed, steps, &tags, &ksl, &uf);
         let st = self.worker.state(&Request::Exchange {
             steps,
             setup: self.setup_needed,
@@ -518,27 +508,29 @@ impl LiggghtsParticles {
                 self.create(i)?;
             }
         }
-        self.end_journal(false);
         Ok(())
     }
 
-    /// Writes the journal once its time is over (or `now`).
-    fn end_journal(&mut self, now: bool) {
-        if !(now || self.set.time >= self.journal_until) {
-            return;
-        }
-        if let Some(mut j) = self.journal.take() {
+    /// poretrap's view of the particles now, one line per atom by id, for the by-hand rerun to be
+    /// compared with (`final.poretrap` against its `dump/final.liggghts`).
+    fn write_final_state(&self) -> Result<(), LiggghtsError> {
+        let mut rows: Vec<(i32, usize)> = (0..self.set.len())
+            .map(|i| (self.tag_of[&self.set.id[i]], i))
+            .collect();
+        rows.sort_unstable();
+        let mut text = format!(
+            "# poretrap's particles at t = {:e} s (step {}): id x y z vx vy vz (SI)\n",
+            self.set.time, self.steps_done
+        );
+        for (tag, i) in rows {
+            let (x, v) = (self.set.position[i], self.set.velocity[i]);
             let _ = writeln!(
-                j,
-                "# journal ends at t = {:e} s (step {}); poretrap's run went on from here",
-                self.set.time, self.steps_done
+                text,
+                "{tag} {:e} {:e} {:e} {:e} {:e} {:e}",
+                x[0], x[1], x[2], v[0], v[1], v[2]
             );
-            let path = self.deck.dir.join("journal.liggghts");
-            let tmp = path.with_extension("tmp~");
-            if std::fs::write(&tmp, j).is_ok() {
-                let _ = std::fs::rename(&tmp, &path);
-            }
         }
+        write_atomic(&self.deck.dir.join(FINAL_STATE), &text)
     }
 
     /// Advances `duration` s (rounded to whole DEM steps, the clock kept in steps).
@@ -565,13 +557,15 @@ impl LiggghtsParticles {
             let steps = self.exchange_steps(&u, end - self.steps_done, walls.voxel_size);
             self.exchange(flow, walls, steps, &u, events)?;
         }
+        self.journal.end_interval(self.set.time, self.steps_done)?;
         self.stats.total_seconds += start.elapsed().as_secs_f64();
         Ok(())
     }
 
-    /// Closes LIGGGHTS (the journal is written).
+    /// Closes LIGGGHTS (the journal and the final state are written).
     pub fn close(mut self) -> Result<ExchangeStats, LiggghtsError> {
-        self.end_journal(true);
+        self.journal.end_interval(self.set.time, self.steps_done)?;
+        self.write_final_state()?;
         self.worker.shutdown()?;
         Ok(self.stats.clone())
     }
@@ -579,7 +573,8 @@ impl LiggghtsParticles {
 
 impl Drop for LiggghtsParticles {
     fn drop(&mut self) {
-        self.end_journal(true);
+        let _ = self.journal.end_interval(self.set.time, self.steps_done);
+        let _ = self.write_final_state();
     }
 }
 

@@ -1,14 +1,195 @@
-//! Pore walls for LIGGGHTS as an ASCII STL: the exact voxel boundary of the pore space (every
-//! face between a pore voxel and a solid one, or a closed box face), two triangles per face,
-//! in voxel units (the deck scales by the voxel size). This is the surface the native DEM's
-//! signed distance places its walls on (the pore/solid interface at the voxel faces).
+//! Pore walls for LIGGGHTS as an ASCII STL (LIGGGHTS 3.8.0 reads no binary STL), in voxel units
+//! (the deck scales by the voxel size), two ways:
+//! - [`surface_walls`] (the default): the native DEM's own wall, the zero level set of its
+//!   signed distance φ (`mesh::wall_surface`), decimated by quadric half-edge collapses that keep
+//!   it within a tolerance of φ = 0 (`mesh::decimate`), with the deviation measured;
+//! - [`voxel_surface_stl`]: the voxel staircase (every face between a pore voxel and a solid
+//!   one, or a closed box face), coplanar faces merged.
 //!
-//! LIGGGHTS' `fix mesh/surface` rules: triangles must not be degenerate (here all are right
-//! isosceles with unit legs), and each triangle's normal should point into the fluid (here from
-//! the solid voxel to the pore voxel). Coplanar neighbours are allowed.
+//! LIGGGHTS' `fix mesh/surface` rules (its documentation, "Quality checks"): no duplicate or
+//! overlapping coplanar elements, no angle below the `curvature` (default 0.256°; the surface
+//! route keeps every angle ≥ 10°), nodes inside the box, and each triangle's normal pointing into
+//! the fluid (here from the solid to the pore).
 
+use crate::image::distance::{signed_solid_distance, Outside};
 use crate::image::voxel::PoreMask;
+use crate::mesh::decimate::{decimate, min_angle_deg, DecimateOptions};
+use crate::mesh::deviation::{field_deviation, offset_deviation, Deviation};
+use crate::mesh::marching::TriangleSoup;
+use crate::mesh::wall_surface::{reachable, PaddedField};
 use std::fmt::Write;
+use std::time::Instant;
+
+/// The wall mesh handed to LIGGGHTS and how close it is to the native DEM's wall (all lengths
+/// in voxels).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct WallReport {
+    /// "surface" or "voxel".
+    pub kind: &'static str,
+    pub triangles: usize,
+    /// Marching-cubes triangles before decimation (surface route).
+    pub triangles_undecimated: Option<usize>,
+    /// Triangles after decimation, before those no particle can touch were dropped (surface
+    /// route).
+    pub triangles_decimated: Option<usize>,
+    /// Decimation tolerance on |φ|, voxels (surface route).
+    pub tolerance: Option<f64>,
+    /// Smallest triangle angle, degrees.
+    pub min_angle_deg: f64,
+    /// φ (native signed distance, voxels) sampled over the triangles every 0.1 voxel: how far the
+    /// mesh is from the native wall φ = 0.
+    pub wall_deviation: Deviation,
+    /// Particle radius of `contact_deviation`, voxels (the smallest in the run).
+    pub contact_radius: f64,
+    /// At points where a particle of that radius just touches the native wall (φ = a): the
+    /// distance to the mesh minus a (negative: the particle would sit deeper against the mesh).
+    pub contact_deviation: Deviation,
+    /// Time to build and measure the mesh, s.
+    pub seconds: f64,
+}
+
+/// φ of the native DEM's walls (`native::dem::WallField`'s own call), in voxels.
+fn native_phi(mask: &PoreMask, closed: [bool; 3]) -> Vec<f64> {
+    let faces = std::array::from_fn(|a| [closed[a]; 2]);
+    signed_solid_distance(mask, Outside::Faces(faces))
+        .expect("the mask was validated when the pore space was built")
+        .into_iter()
+        .map(f64::from)
+        .collect()
+}
+
+fn measure(
+    soup: &TriangleSoup,
+    field: &PaddedField,
+    dims: [usize; 3],
+    radius: f64,
+    report: &mut WallReport,
+) {
+    let f = |x: [f64; 3]| field.value(x);
+    report.wall_deviation = field_deviation(soup, &f, 0.1);
+    let ext: [f64; 3] = std::array::from_fn(|d| dims[d] as f64);
+    // touching points inside the sample only (the open rims end half a voxel beyond it)
+    let points: Vec<[f64; 3]> = field
+        .level_surface(radius)
+        .vertices
+        .into_iter()
+        .filter(|p| (0..3).all(|d| p[d] >= 0.0 && p[d] <= ext[d]))
+        .collect();
+    report.contact_radius = radius;
+    report.contact_deviation = offset_deviation(soup, &points, radius);
+    report.min_angle_deg = soup
+        .triangles
+        .iter()
+        .map(|t| min_angle_deg(t.map(|v| soup.vertices[v as usize])))
+        .fold(180.0, f64::min);
+}
+
+fn soup_stl(soup: &TriangleSoup, name: &str) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "solid {name}");
+    for t in &soup.triangles {
+        let [a, b, c] = t.map(|v| soup.vertices[v as usize]);
+        let e1 = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        let e2 = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+        let n = [
+            e1[1] * e2[2] - e1[2] * e2[1],
+            e1[2] * e2[0] - e1[0] * e2[2],
+            e1[0] * e2[1] - e1[1] * e2[0],
+        ];
+        let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        let _ = writeln!(
+            out,
+            "facet normal {} {} {}\n outer loop",
+            n[0] / l,
+            n[1] / l,
+            n[2] / l
+        );
+        for p in [a, b, c] {
+            let _ = writeln!(out, "  vertex {} {} {}", p[0], p[1], p[2]);
+        }
+        let _ = writeln!(out, " endloop\nendfacet");
+    }
+    let _ = writeln!(out, "endsolid {name}");
+    out
+}
+
+/// The native DEM's wall for `mask` (box faces closed per `closed`), decimated to within
+/// `tolerance` voxels of φ = 0, without the triangles no particle of radius `radius` ..
+/// `radius_max` voxels can touch, as STL text, with its deviation from the native wall measured
+/// for particles of radius `radius`.
+pub fn surface_walls(
+    mask: &PoreMask,
+    closed: [bool; 3],
+    tolerance: f64,
+    (radius, radius_max): (f64, f64),
+    name: &str,
+) -> (String, WallReport) {
+    let start = Instant::now();
+    let dims = mask.dims;
+    let phi = native_phi(mask, closed);
+    let field = PaddedField::new(&phi, dims, closed);
+    let soup = field.level_surface(0.0);
+    let f = |x: [f64; 3]| field.value(x);
+    let opts = DecimateOptions {
+        tolerance,
+        ..DecimateOptions::default()
+    };
+    let (mut dec, rep) = decimate(&soup, &f, &opts);
+    let keep = reachable(&dec, &phi, dims, radius, radius_max);
+    let mut kept = keep.iter();
+    dec.triangles
+        .retain(|_| *kept.next().expect("one flag per triangle"));
+    let mut report = WallReport {
+        kind: "surface",
+        triangles: dec.triangles.len(),
+        triangles_undecimated: Some(rep.triangles_before),
+        triangles_decimated: Some(rep.triangles_after),
+        tolerance: Some(tolerance),
+        ..WallReport::default()
+    };
+    measure(&dec, &field, dims, radius, &mut report);
+    report.seconds = start.elapsed().as_secs_f64();
+    (soup_stl(&dec, name), report)
+}
+
+/// The voxel staircase STL with the same measurements as [`surface_walls`].
+pub fn voxel_walls(
+    mask: &PoreMask,
+    closed: [bool; 3],
+    radius: f64,
+    name: &str,
+) -> (String, WallReport) {
+    let start = Instant::now();
+    let (stl, counts) = voxel_surface_stl(mask, closed, name);
+    let mut soup = TriangleSoup::default();
+    let v: Vec<[f64; 3]> = stl
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("vertex "))
+        .map(|r| {
+            let t: Vec<f64> = r
+                .split(' ')
+                .map(|x| x.parse().expect("written above"))
+                .collect();
+            [t[0], t[1], t[2]]
+        })
+        .collect();
+    for (n, c) in v.chunks(3).enumerate() {
+        soup.vertices.extend_from_slice(c);
+        let b = 3 * n as u32;
+        soup.triangles.push([b, b + 1, b + 2]);
+    }
+    let mut report = WallReport {
+        kind: "voxel",
+        triangles: counts.triangles,
+        ..WallReport::default()
+    };
+    if counts.triangles > 0 {
+        let field = PaddedField::new(&native_phi(mask, closed), mask.dims, closed);
+        measure(&soup, &field, mask.dims, radius, &mut report);
+    }
+    report.seconds = start.elapsed().as_secs_f64();
+    (stl, report)
+}
 
 /// Counts of what was written.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

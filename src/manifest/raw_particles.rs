@@ -17,6 +17,18 @@ pub enum ParticleSolverName {
     Liggghts,
 }
 
+/// The wall mesh LIGGGHTS is given.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum LiggghtsWallsName {
+    /// The native DEM's wall (zero level set of its signed distance, marching cubes), decimated
+    /// to within 0.1 voxel of it (the default).
+    #[default]
+    Surface,
+    /// The voxel staircase (every pore/solid voxel face; coplanar faces merged).
+    Voxel,
+}
+
 /// The injected particles.
 #[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -24,6 +36,9 @@ pub struct ParticlesSection {
     /// native (default) or liggghts.
     #[serde(default)]
     pub solver: ParticleSolverName,
+    /// With `solver: liggghts`: its wall mesh, surface (default) or voxel.
+    #[serde(default)]
+    pub liggghts_walls: LiggghtsWallsName,
     /// Particle diameter (the median when `diameter_sigma_ln` is set), e.g. "10 um".
     pub diameter: Length,
     /// Standard deviation of ln d for a lognormal size distribution; absent: one size.

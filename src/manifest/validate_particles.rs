@@ -1,9 +1,9 @@
 //! Checks of the `particles` and `coupling` sections, and the DEM parameters built from them.
 
-use super::raw_particles::ParticleSolverName;
 use super::raw_particles::{CouplingSection, ParticlesSection};
+use super::raw_particles::{LiggghtsWallsName, ParticleSolverName};
 use crate::native::dem::{DemParams, SizeDistribution};
-use crate::pipeline::plan::{FlowPlan, ParticlePlan, ParticleSolverKind};
+use crate::pipeline::plan::{FlowPlan, ParticlePlan, ParticleSolverKind, WallMesh};
 
 pub fn validate_particles(
     p: &ParticlesSection,
@@ -122,6 +122,10 @@ pub fn validate_particles(
         solver: match p.solver {
             ParticleSolverName::Native => ParticleSolverKind::Native,
             ParticleSolverName::Liggghts => ParticleSolverKind::Liggghts,
+        },
+        liggghts_walls: match p.liggghts_walls {
+            LiggghtsWallsName::Surface => WallMesh::Surface,
+            LiggghtsWallsName::Voxel => WallMesh::Voxel,
         },
         dem,
         concentration: conc,

@@ -130,7 +130,7 @@ pub fn run_particles(
                 case_dir: cases_dir.join("liggghts"),
                 closed,
                 grain_walls: true,
-                journal_until: schedule.interval,
+                wall_mesh: particles.liggghts_walls,
                 library: None,
             };
             external.insert(

@@ -35,6 +35,8 @@ pub enum ParticleSolverKind {
 #[derive(Clone, Debug)]
 pub struct ParticlePlan {
     pub solver: ParticleSolverKind,
+    /// LIGGGHTS' wall mesh (ignored by the native DEM).
+    pub liggghts_walls: WallMesh,
     /// DEM parameters (fluid properties copied from the flow plan).
     pub dem: crate::native::dem::DemParams,
     /// Injected volume concentration.
@@ -48,6 +50,8 @@ pub struct ParticlePlan {
     /// Retained volume / pore volume between flow re-solves.
     pub flow_update: f64,
 }
+
+pub use crate::liggghts::deck::WallMesh;
 
 /// Which image, how to read it, how to turn it into a pore mask.
 #[derive(Clone, Debug)]

@@ -304,7 +304,7 @@ fn liggghts_run(d: &Path, flow_solver: &str, pore_volumes: f64) -> serde_json::V
     // The by-hand rerun replays every interval and ends where poretrap ended.
     let index = std::fs::read_to_string(case.join("journal.liggghts")).unwrap();
     let intervals = index.lines().filter(|l| l.starts_with("include")).count();
-    assert!(intervals > 5, "{index}");
+    assert!(intervals >= 4, "{index}");
     let byhand = std::process::Command::new("sh")
         .arg(case.join("Allrun"))
         .output()

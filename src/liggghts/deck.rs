@@ -35,7 +35,7 @@ pub enum WallMesh {
 /// (BENCHMARKS.md): the zero set of φ carries the voxel staircase as bumps of 0.3–0.5 voxel, and
 /// below 0.5 the decimation keeps them (0.3: 16,432 triangles; 0.4: 10,757; 0.5: 5,398, against
 /// 31,436 for the merged voxel staircase). A particle of radius 2 voxels touching the native wall
-/// is then 0.13 ± 0.18 voxel from this mesh (the voxel staircase: −0.25 ± 0.29), and LIGGGHTS'
+/// is then 0.13 voxel from this mesh on average, rms 0.18 (voxel staircase: −0.25, rms 0.29); LIGGGHTS'
 /// cost per step is proportional to the triangles (FixWallGran::post_force_mesh visits every
 /// triangle's contact list every step).
 pub const WALL_TOLERANCE: f64 = 0.5;

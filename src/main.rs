@@ -22,6 +22,12 @@ enum Command {
     Run(cli::run::Args),
     /// Recompute λ, λ(σ), β, plots, report.md and the core prediction from a run folder's records.
     Post(cli::post::Args),
+    /// Compare run folders side by side: one table, compare.json and overlay plots.
+    Compare(cli::compare::Args),
+    /// Run the variants of --set sweeps here, one folder each, and print their summary.
+    Sweep(cli::sweep::Args),
+    /// Error against the finest level and wall time of a numerical setting's levels.
+    Convergence(cli::convergence::Args),
     /// Write self-contained case folders and SLURM jobs (one per variant of a --set sweep).
     Export(cli::export::Args),
     /// Gather the results of an exported sweep into one table (CSV + JSON).
@@ -50,6 +56,9 @@ fn main() -> ExitCode {
         Command::Run(a) => cli::run::run(a),
         Command::Check(a) => cli::check::run(a),
         Command::Post(a) => cli::post::run(a),
+        Command::Compare(a) => cli::compare::run(a),
+        Command::Sweep(a) => cli::sweep::run(a),
+        Command::Convergence(a) => cli::convergence::run(a),
         Command::Export(a) => cli::export::run(a),
         Command::Collect(a) => cli::collect::run(a),
         Command::Plan(a) => cli::plan::run(a),

@@ -2,6 +2,8 @@
 
 pub mod check;
 pub mod collect;
+pub mod compare;
+pub mod convergence;
 pub mod doctor;
 pub mod export;
 pub mod generate;
@@ -10,6 +12,7 @@ pub mod inspect;
 pub mod plan;
 pub mod post;
 pub mod run;
+pub mod sweep;
 
 /// Parse "200,200,200" (or "200x200x200") as voxel dims.
 pub fn parse_dims(text: &str) -> Result<[usize; 3], String> {

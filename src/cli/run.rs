@@ -53,16 +53,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         None => {
             let manifest = args.manifest.as_ref().context("a manifest is required")?;
             let out = args.out.clone().context("--out is required")?;
-            let mut loaded = poretrap::manifest::from_path(manifest)?;
-            // plan.yaml must rerun from anywhere: the image path becomes absolute.
-            let image = loaded
-                .plan
-                .image
-                .path
-                .canonicalize()
-                .unwrap_or_else(|_| loaded.plan.image.path.clone());
-            loaded.manifest.image.path = image.display().to_string();
-            let yaml = poretrap::manifest::to_yaml(&loaded.manifest);
+            let (loaded, yaml) = poretrap::manifest::from_path_for_run(manifest)?;
             (loaded, yaml, out)
         }
     };

@@ -1,6 +1,27 @@
 //! `--set key=v1,v2,...` arguments and their cartesian product.
 
-/// Parse one `--set` argument: a dotted key, '=', comma-separated values.
+/// `text` split at the commas outside brackets and braces, so that a YAML flow value such as
+/// `{origin: [0,0,0], size: [50,50,50]}` stays one value.
+fn split_values(text: &str) -> Vec<String> {
+    let mut out = vec![String::new()];
+    let mut depth = 0i32;
+    for c in text.chars() {
+        match c {
+            '[' | '{' => depth += 1,
+            ']' | '}' => depth -= 1,
+            ',' if depth <= 0 => {
+                out.push(String::new());
+                continue;
+            }
+            _ => {}
+        }
+        out.last_mut().expect("one value at least").push(c);
+    }
+    out.into_iter().map(|v| v.trim().to_string()).collect()
+}
+
+/// Parse one `--set` argument: a dotted key, '=', values separated by commas (outside
+/// brackets and braces).
 pub fn parse_set(arg: &str) -> Result<(String, Vec<String>), String> {
     let Some((key, values)) = arg.split_once('=') else {
         return Err(format!(
@@ -13,7 +34,7 @@ pub fn parse_set(arg: &str) -> Result<(String, Vec<String>), String> {
             "--set {arg}: expected a dotted manifest key such as particles.diameter before '='"
         ));
     }
-    let values: Vec<String> = values.split(',').map(|v| v.trim().to_string()).collect();
+    let values = split_values(values);
     if values.iter().any(|v| v.is_empty()) {
         return Err(format!("--set {arg}: empty value in the list"));
     }
@@ -58,6 +79,17 @@ mod tests {
             ]
         );
         assert_eq!(product(&[]), vec![Vec::new()]);
+        let crop = parse_set(
+            "image.crop={origin: [0,0,0], size: [50,50,50]},{origin: [1,1,1], size: [9,9,9]}",
+        )
+        .unwrap();
+        assert_eq!(
+            crop.1,
+            vec![
+                "{origin: [0,0,0], size: [50,50,50]}",
+                "{origin: [1,1,1], size: [9,9,9]}"
+            ]
+        );
         assert_eq!(
             parse_set("flow.axis").unwrap_err(),
             "--set flow.axis: expected key=value[,value...] such as particles.diameter=8um,12um"

@@ -59,6 +59,21 @@ pub fn from_path(file: &Path) -> Result<Loaded, ManifestError> {
     from_reader(reader, file)
 }
 
+/// Read a manifest for a run: the loaded plan and the run's plan.yaml text, whose image path
+/// is made absolute so that plan.yaml reruns from anywhere.
+pub fn from_path_for_run(file: &Path) -> Result<(Loaded, String), ManifestError> {
+    let mut loaded = from_path(file)?;
+    let image = loaded
+        .plan
+        .image
+        .path
+        .canonicalize()
+        .unwrap_or_else(|_| loaded.plan.image.path.clone());
+    loaded.manifest.image.path = image.display().to_string();
+    let yaml = to_yaml(&loaded.manifest);
+    Ok((loaded, yaml))
+}
+
 /// The manifest with every default filled, as YAML (what `plan.yaml` holds).
 pub fn to_yaml(manifest: &Manifest) -> String {
     let body =

@@ -50,6 +50,15 @@ pub struct ParticlesSection {
     /// Gravity along −z (9.81 m/s²) with buoyancy. Default true.
     #[serde(default = "default_true")]
     pub gravity: bool,
+    /// The native DEM's contact step δt as a fraction of the shortest contact time
+    /// (min of Rayleigh and Hertz times, PHYSICS.md §4); `poretrap plan` prints the step it
+    /// gives, `poretrap convergence --study dem-step` refines it. Default 0.15.
+    #[serde(default = "default_contact_step_fraction")]
+    pub contact_step_fraction: f64,
+}
+
+fn default_contact_step_fraction() -> f64 {
+    crate::native::dem::DemParams::default().contact_step_fraction
 }
 
 fn default_particle_density() -> Density {

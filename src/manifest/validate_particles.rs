@@ -69,6 +69,12 @@ pub fn validate_particles(
             p.friction
         ));
     }
+    if !(p.contact_step_fraction > 0.0 && p.contact_step_fraction <= 1.0) {
+        return Err(format!(
+            "particles.contact_step_fraction: expected a fraction of the contact time above 0 and at most 1, got {}",
+            p.contact_step_fraction
+        ));
+    }
     if c.darcy_velocity.si <= 0.0 {
         return Err(format!(
             "coupling.darcy_velocity: expected a positive velocity, got '{}'",
@@ -115,6 +121,7 @@ pub fn validate_particles(
             [0.0; 3]
         },
         seed,
+        contact_step_fraction: p.contact_step_fraction,
         ..DemParams::default()
     };
     dem.validate().map_err(|e| format!("particles: {e}"))?;

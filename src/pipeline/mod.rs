@@ -1,6 +1,8 @@
 //! The run pipeline: image → pore space → flow → particles → post-processing, driven by a [`Plan`].
 
 pub mod checkpoint;
+pub mod compare;
+pub mod convergence;
 pub mod export;
 pub mod flow_stage;
 pub mod foam_flow;
@@ -14,5 +16,6 @@ pub mod post_stage;
 pub mod provenance;
 pub mod run;
 pub mod scene_plan;
+pub mod sweep;
 
 pub use plan::Plan;

@@ -39,6 +39,24 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
     write_atomic(path, text.as_bytes())
 }
 
+/// Render `chart` as `dir/name.svg` and `dir/name.png`; `Ok(Err(why))` when it cannot be drawn
+/// (no font, no finite points), an error when a file cannot be written.
+pub fn write_plot(
+    dir: &Path,
+    name: &str,
+    chart: &crate::post::plots::Chart,
+) -> Result<std::result::Result<(), String>> {
+    use crate::post::plots::{render_png, render_svg};
+    match (render_svg(chart), render_png(chart)) {
+        (Ok(svg), Ok(png)) => {
+            write_atomic(&dir.join(format!("{name}.svg")), svg.as_bytes())?;
+            write_atomic(&dir.join(format!("{name}.png")), &png)?;
+            Ok(Ok(()))
+        }
+        (Err(e), _) | (_, Err(e)) => Ok(Err(e.to_string())),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

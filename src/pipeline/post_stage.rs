@@ -6,7 +6,9 @@ use super::output::{write_atomic, write_json};
 use crate::post::analysis::{analyse, Analysis, Filtration, PostSettings};
 use crate::post::charts::run_charts;
 use crate::post::plots::{render_png, render_svg};
-use crate::post::records::{self, events_from_reader, intervals_from_reader, FateRecord};
+use crate::post::records::{
+    self, events_from_reader, intervals_from_reader, EventRow, FateRecord, IntervalRow,
+};
 use crate::post::report::report_markdown;
 use crate::post::sample::SampleInfo;
 use crate::post::vtk_polydata::{points, to_vtp_bytes, PointArray};
@@ -27,6 +29,39 @@ pub fn post_process(dir: &Path, settings: &PostSettings) -> Result<Filtration> {
 /// Post-process the run in `dir` and write tables, plots, vtk/captures.vtp and report.md;
 /// returns the filtration section of results.json (`poretrap run` writes it itself).
 pub fn post_outputs(dir: &Path, settings: &PostSettings) -> Result<Filtration> {
+    let (sample, events, intervals) = read_records(dir)?;
+    let analysis = analyse(&events, &intervals, &sample, settings);
+    write_tables(dir, &analysis)?;
+    let charts = run_charts(&analysis, &sample);
+    let mut drawn = Vec::new();
+    let mut skipped: Vec<(&str, String)> = charts
+        .skipped
+        .iter()
+        .map(|(n, w)| (*n, w.clone()))
+        .collect();
+    for (name, chart) in &charts.charts {
+        match (render_svg(chart), render_png(chart)) {
+            (Ok(svg), Ok(png)) => {
+                write_atomic(
+                    &dir.join("plots").join(format!("{name}.svg")),
+                    svg.as_bytes(),
+                )?;
+                write_atomic(&dir.join("plots").join(format!("{name}.png")), &png)?;
+                drawn.push(*name);
+            }
+            (Err(e), _) | (_, Err(e)) => skipped.push((name, e.to_string())),
+        }
+    }
+    write_captures(dir, &events)?;
+    let report = report_markdown(&analysis, &sample, &drawn, &skipped);
+    write_atomic(&dir.join("report.md"), report.as_bytes())?;
+    Ok(analysis.filtration)
+}
+
+/// The records of the run in `dir`: sample.json, events.csv (cut back to the interval table's
+/// last time when an interrupted run left it one interval ahead) and tables/intervals.csv,
+/// checked against each other.
+pub fn read_records(dir: &Path) -> Result<(SampleInfo, Vec<EventRow>, Vec<IntervalRow>)> {
     let shown = |name: &str| dir.join(name).display().to_string();
     let sample_path = dir.join(SAMPLE_FILE);
     let file = std::fs::File::open(&sample_path).with_context(|| {
@@ -61,32 +96,7 @@ pub fn post_outputs(dir: &Path, settings: &PostSettings) -> Result<Filtration> {
             last.injected
         );
     }
-    let analysis = analyse(&events, &intervals, &sample, settings);
-    write_tables(dir, &analysis)?;
-    let charts = run_charts(&analysis, &sample);
-    let mut drawn = Vec::new();
-    let mut skipped: Vec<(&str, String)> = charts
-        .skipped
-        .iter()
-        .map(|(n, w)| (*n, w.clone()))
-        .collect();
-    for (name, chart) in &charts.charts {
-        match (render_svg(chart), render_png(chart)) {
-            (Ok(svg), Ok(png)) => {
-                write_atomic(
-                    &dir.join("plots").join(format!("{name}.svg")),
-                    svg.as_bytes(),
-                )?;
-                write_atomic(&dir.join("plots").join(format!("{name}.png")), &png)?;
-                drawn.push(*name);
-            }
-            (Err(e), _) | (_, Err(e)) => skipped.push((name, e.to_string())),
-        }
-    }
-    write_captures(dir, &events)?;
-    let report = report_markdown(&analysis, &sample, &drawn, &skipped);
-    write_atomic(&dir.join("report.md"), report.as_bytes())?;
-    Ok(analysis.filtration)
+    Ok((sample, events, intervals))
 }
 
 /// results.json gets (or replaces) its `filtration` section; a run folder without results.json

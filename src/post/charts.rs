@@ -25,6 +25,7 @@ fn chart(
         x_label: x.into(),
         y_label: y.into(),
         series,
+        log_x: false,
         log_y,
         legend_at,
     }

@@ -2,6 +2,9 @@
 
 pub mod analysis;
 pub mod charts;
+pub mod compare;
+pub mod compare_series;
+pub mod convergence;
 pub mod dbf_analytic;
 pub mod dbf_solver;
 pub mod fit;

@@ -44,6 +44,8 @@ pub struct Chart {
     pub x_label: String,
     pub y_label: String,
     pub series: Vec<Series>,
+    /// Logarithmic x axis (non-positive x values are left out).
+    pub log_x: bool,
     pub log_y: bool,
     /// Where the legend box goes (put it where the data are not).
     pub legend_at: Corner,
@@ -206,8 +208,8 @@ where
     DB::ErrorType: 'static,
 {
     let pts = || chart.series.iter().flat_map(|s| s.points.iter());
-    let xr =
-        range(pts().map(|p| p.0), false).ok_or_else(|| PlotError::Empty(chart.title.clone()))?;
+    let xr = range(pts().map(|p| p.0), chart.log_x)
+        .ok_or_else(|| PlotError::Empty(chart.title.clone()))?;
     let bars = || chart.series.iter().flat_map(|s| s.y_range.iter());
     let yr = range(
         pts().map(|p| p.1).chain(bars().flat_map(|b| [b.0, b.1])),
@@ -239,7 +241,12 @@ where
                     .points
                     .iter()
                     .copied()
-                    .filter(|p| p.0.is_finite() && p.1.is_finite() && (!chart.log_y || p.1 > 0.0))
+                    .filter(|p| {
+                        p.0.is_finite()
+                            && p.1.is_finite()
+                            && (!chart.log_y || p.1 > 0.0)
+                            && (!chart.log_x || p.0 > 0.0)
+                    })
                     .collect();
                 let label = s.label.clone();
                 if matches!(s.mark, Mark::Line | Mark::LineAndPoints) {
@@ -266,6 +273,7 @@ where
                     .filter(|b| {
                         [b.0, b.1, b.2, b.3].iter().all(|v| v.is_finite())
                             && (!chart.log_y || b.1 > 0.0)
+                            && (!chart.log_x || b.0 > 0.0)
                     })
                     .collect();
                 if !bars.is_empty() {
@@ -284,14 +292,21 @@ where
                 .map_err(|e| draw_error(chart, e))?;
         }};
     }
-    if chart.log_y {
-        body!(builder
+    match (chart.log_x, chart.log_y) {
+        (true, true) => body!(builder
+            .build_cartesian_2d((xr.0..xr.1).log_scale(), (yr.0..yr.1).log_scale())
+            .map_err(|e| draw_error(chart, e))?),
+        (true, false) => body!(builder
+            .build_cartesian_2d((xr.0..xr.1).log_scale(), yr.0..yr.1)
+            .map_err(|e| draw_error(chart, e))?),
+        (false, true) => body!(builder
             .build_cartesian_2d(xr.0..xr.1, (yr.0..yr.1).log_scale())
-            .map_err(|e| draw_error(chart, e))?);
-    } else {
-        body!(builder
-            .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
-            .map_err(|e| draw_error(chart, e))?);
+            .map_err(|e| draw_error(chart, e))?),
+        (false, false) => {
+            body!(builder
+                .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+                .map_err(|e| draw_error(chart, e))?)
+        }
     }
     Ok(())
 }
@@ -326,6 +341,7 @@ mod tests {
                     )
                 },
             ],
+            log_x: log_y,
             log_y,
             legend_at: Corner::UpperRight,
         }

@@ -8,7 +8,8 @@ use super::post_stage::read_records;
 use super::sweep::{run_sweep, LoadPlan, SweepRun};
 use crate::post::compare::{aligned_table, show};
 use crate::post::convergence::{
-    errors, reference, speed_error_chart, Level, LevelError, LevelResult, Reference, StudyQuantity,
+    errors, reference, speed_error_chart, Cost, Level, LevelError, LevelResult, Reference,
+    StudyQuantity,
 };
 use anyhow::Result;
 use serde::Serialize;
@@ -167,6 +168,7 @@ pub fn run_study(
                 .unwrap_or_default(),
             fineness: study.fineness(&r.plan),
             wall_time_s: r.outcome.as_ref().ok().and(Some(r.wall_time_s)),
+            cpu_time_s: r.outcome.as_ref().ok().and(Some(r.cpu_time_s)),
             result: r
                 .outcome
                 .as_ref()
@@ -193,20 +195,27 @@ pub fn run_study(
         .iter()
         .position(|&q| q == quantity)
         .unwrap_or(0);
-    let title = format!("{} study ({})", study.name(), quantity.name());
-    let (plot, front) = match reference
-        .as_ref()
-        .and_then(|r| speed_error_chart(&title, key, &levels, &all_errors[qi], quantity, r))
-    {
-        None => (
-            Err("no level with a wall time and an error above 0 (the reference alone, or every run failed)".to_string()),
-            Vec::new(),
-        ),
-        Some((chart, front)) => match write_plot(&out.join("plots"), "speed_error", &chart)? {
-            Ok(()) => (Ok("plots/speed_error.svg".to_string()), front),
-            Err(why) => (Err(why), front),
-        },
-    };
+    let title = format!("{}, error of {}", study.name(), quantity.name());
+    // The plot against wall time (what a user waits) and against CPU time (steadier on a
+    // shared machine); the Pareto column is the wall-time front.
+    let mut plot = Err(
+        "no level with a wall time and an error above 0 (the reference alone, or every run failed)"
+            .to_string(),
+    );
+    let mut front = Vec::new();
+    for (cost, name) in [(Cost::Wall, "speed_error"), (Cost::Cpu, "speed_error_cpu")] {
+        let Some((chart, f)) = reference.as_ref().and_then(|r| {
+            speed_error_chart(&title, key, &levels, &all_errors[qi], quantity, r, cost)
+        }) else {
+            continue;
+        };
+        let written = write_plot(&out.join("plots"), name, &chart)?;
+        if cost == Cost::Wall {
+            front = f;
+            plot =
+                written.map(|()| format!("plots/{name}.svg (CPU time: plots/speed_error_cpu.svg)"));
+        }
+    }
     let rows: Vec<LevelRow> = levels
         .into_iter()
         .enumerate()
@@ -257,12 +266,13 @@ fn to_csv(r: &ConvergenceReport) -> String {
     for l in &r.levels {
         let res = l.level.result.as_ref().ok();
         s += &format!(
-            "{},{},{:e},{},{},{},{},{}",
+            "{},{},{:e},{},{},{},{},{},{}",
             l.folder,
             l.level.value,
             l.level.fineness,
             if res.is_some() { "done" } else { "failed" },
             opt(l.level.wall_time_s),
+            opt(l.level.cpu_time_s),
             opt(res.and_then(|x| x.k_m2)),
             opt(res.and_then(|x| x.scalar(StudyQuantity::RetainedFraction))),
             opt(res.and_then(|x| x.scalar(StudyQuantity::Lambda))),
@@ -281,6 +291,7 @@ fn render(r: &ConvergenceReport) -> String {
         "folder".to_string(),
         r.key.clone(),
         "wall time, s".into(),
+        "CPU time, s".into(),
         "k, m²".into(),
         "retained / injected".into(),
         "λ effluent, 1/m".into(),
@@ -301,6 +312,7 @@ fn render(r: &ConvergenceReport) -> String {
                 l.folder.clone(),
                 l.level.value.clone(),
                 cell(l.level.wall_time_s),
+                cell(l.level.cpu_time_s),
                 cell(res.and_then(|x| x.k_m2)),
                 cell(res.and_then(|x| x.scalar(StudyQuantity::RetainedFraction))),
                 cell(res.and_then(|x| x.scalar(StudyQuantity::Lambda))),

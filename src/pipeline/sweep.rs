@@ -28,6 +28,9 @@ pub struct SweepRun {
     pub plan: Plan,
     /// Wall time of the run, s.
     pub wall_time_s: f64,
+    /// CPU time of the run (user + system, every thread and finished child process), s: on a
+    /// shared machine a steadier cost than the wall time.
+    pub cpu_time_s: f64,
     /// results.json of the run, or the error that stopped it (also in `<variant>/error.txt`).
     pub outcome: Result<Value, String>,
 }
@@ -57,6 +60,7 @@ pub fn run_sweep(
         let set: Vec<String> = v.values.iter().map(|(k, x)| format!("{k}={x}")).collect();
         eprintln!("variant {} ({}): running", folder.display(), set.join(", "));
         let start = Instant::now();
+        let cpu_start = cpu_time_s();
         let plan_file = folder.join("plan.yaml");
         let error_file = folder.join("error.txt");
         let (plan, outcome) = match load(&plan_file) {
@@ -69,8 +73,13 @@ pub fn run_sweep(
                     checkpoint_every_s: 300.0,
                     resume: false,
                 };
+                // The results as written (what compare and collect read back).
+                let written = folder.join("run/results.json");
                 let outcome = run(&plan, &options)
-                    .and_then(|r| Ok(serde_json::to_value(r)?))
+                    .and_then(|_| {
+                        let text = std::fs::read_to_string(&written)?;
+                        Ok(serde_json::from_str(&text)?)
+                    })
                     .map_err(|e| format!("{e:#}"));
                 (plan, outcome)
             }
@@ -88,11 +97,26 @@ pub fn run_sweep(
             values: v.values.clone(),
             plan,
             wall_time_s: start.elapsed().as_secs_f64(),
+            cpu_time_s: cpu_time_s() - cpu_start,
             outcome,
         });
     }
     let table = collect(out)?;
     Ok((runs, table))
+}
+
+/// CPU time of this process and its waited-for children so far (getrusage), s.
+pub fn cpu_time_s() -> f64 {
+    let seconds = |who: libc::c_int| {
+        // SAFETY: getrusage fills the zeroed struct it is given; no other memory is touched.
+        let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+        if unsafe { libc::getrusage(who, &mut u) } != 0 {
+            return 0.0;
+        }
+        let t = |v: libc::timeval| v.tv_sec as f64 + v.tv_usec as f64 * 1e-6;
+        t(u.ru_utime) + t(u.ru_stime)
+    };
+    seconds(libc::RUSAGE_SELF) + seconds(libc::RUSAGE_CHILDREN)
 }
 
 /// The printed summary: variant, swept values, status, wall time, k, retained fraction, λ
@@ -108,6 +132,7 @@ pub fn summary(runs: &[SweepRun]) -> String {
         [
             "status",
             "wall time, s",
+            "CPU time, s",
             "k, m²",
             "retained / injected",
             "λ effluent, 1/m",
@@ -134,10 +159,12 @@ pub fn summary(runs: &[SweepRun]) -> String {
                 Err(_) => {
                     row.push("failed (error.txt)".into());
                     row.push(show(r.wall_time_s));
+                    row.push(show(r.cpu_time_s));
                 }
                 Ok(v) => {
                     row.push("done".into());
                     row.push(show(r.wall_time_s));
+                    row.push(show(r.cpu_time_s));
                     row.push(cell(at(v, "permeability.k_m2")));
                     let fraction =
                         match (at(v, "filtration.retained"), at(v, "filtration.injected")) {

@@ -448,7 +448,8 @@ pub fn render_table(quantities: &[Quantity], runs: usize) -> String {
     let mut header = vec!["quantity".to_string(), "unit".to_string()];
     header.extend((0..runs).map(run_label));
     header.extend((1..runs).map(|i| format!("{} − A", run_label(i))));
-    let mut notes: Vec<String> = Vec::new();
+    // Footnotes by reason, each naming the runs it applies to.
+    let mut notes: Vec<(String, Vec<String>)> = Vec::new();
     let mut rows = Vec::new();
     for q in quantities {
         let mut row = vec![q.label.clone(), q.unit.to_string()];
@@ -462,15 +463,17 @@ pub fn render_table(quantities: &[Quantity], runs: usize) -> String {
                 },
                 Cell::Text { text } => text.clone(),
                 Cell::Missing { reason, .. } => {
-                    let note = format!("{}: {reason}", run_label(i));
-                    let n = match notes.iter().position(|x| *x == note) {
-                        Some(k) => k + 1,
+                    let k = match notes.iter().position(|x| x.0 == *reason) {
+                        Some(k) => k,
                         None => {
-                            notes.push(note);
-                            notes.len()
+                            notes.push((reason.clone(), Vec::new()));
+                            notes.len() - 1
                         }
                     };
-                    format!("— [{n}]")
+                    if !notes[k].1.contains(&run_label(i)) {
+                        notes[k].1.push(run_label(i));
+                    }
+                    format!("— [{}]", k + 1)
                 }
             });
         }
@@ -493,8 +496,8 @@ pub fn render_table(quantities: &[Quantity], runs: usize) -> String {
     let mut out = aligned_table(&header, &rows);
     if !notes.is_empty() {
         out.push('\n');
-        for (k, n) in notes.iter().enumerate() {
-            out += &format!("[{}] {n}\n", k + 1);
+        for (k, (reason, labels)) in notes.iter().enumerate() {
+            out += &format!("[{}] {}: {reason}\n", k + 1, labels.join(", "));
         }
     }
     out

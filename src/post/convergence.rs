@@ -92,8 +92,10 @@ pub struct Level {
     pub value: String,
     /// Its size in SI (voxels per coarse voxel, step fraction, s, fraction): smaller is finer.
     pub fineness: f64,
-    /// Wall time of the whole run, s (`None` when it failed before timing).
+    /// Wall time of the whole run, s (`None` when it failed).
     pub wall_time_s: Option<f64>,
+    /// CPU time of the whole run (all threads and child processes), s (`None` when it failed).
+    pub cpu_time_s: Option<f64>,
     /// The run's results, or why it failed (in JSON `{"value": null, "reason": ...}`).
     #[serde(serialize_with = "value_or_reason")]
     pub result: Result<LevelResult, String>,
@@ -284,7 +286,30 @@ pub fn pareto_front(points: &[(usize, f64, f64)]) -> Vec<usize> {
     front.into_iter().map(|p| p.0).collect()
 }
 
-/// The speed-against-error chart: wall time against error, log-log, one marked point per
+/// Which cost the speed-against-error chart puts on its x axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Cost {
+    Wall,
+    Cpu,
+}
+
+impl Cost {
+    fn of(self, l: &Level) -> Option<f64> {
+        match self {
+            Cost::Wall => l.wall_time_s,
+            Cost::Cpu => l.cpu_time_s,
+        }
+    }
+
+    fn label(self) -> &'static str {
+        match self {
+            Cost::Wall => "wall time of the run, s",
+            Cost::Cpu => "CPU time of the run (all threads and child processes), s",
+        }
+    }
+}
+
+/// The speed-against-error chart: wall (or CPU) time against error, log-log, one marked point per
 /// level (its value, time and error in the legend), the Pareto front as a line, and the
 /// counting noise of the difference as a horizontal line where the quantity has one. Levels
 /// with zero error (the reference) cannot sit on a log axis and are named in the title.
@@ -295,13 +320,14 @@ pub fn speed_error_chart(
     errs: &[LevelError],
     q: StudyQuantity,
     reference: &Reference,
+    cost: Cost,
 ) -> Option<(Chart, Vec<usize>)> {
     let points: Vec<(usize, f64, f64)> = levels
         .iter()
         .zip(errs)
         .enumerate()
         .filter_map(|(i, (l, e))| {
-            let (t, e) = (l.wall_time_s?, e.error?);
+            let (t, e) = (cost.of(l)?, e.error?);
             (t > 0.0 && e > 0.0).then_some((i, t, e))
         })
         .collect();
@@ -344,21 +370,21 @@ pub fn speed_error_chart(
     }
     let reference_text = match reference {
         Reference::Finest(i) => format!(
-            "reference {key} = {} ({:.3} s)",
+            "reference {} ({:.3} s)",
             levels[*i].value,
-            levels[*i].wall_time_s.unwrap_or(f64::NAN)
+            cost.of(&levels[*i]).unwrap_or(f64::NAN)
         ),
-        Reference::Given(v) => format!("reference value {v:.5e}"),
+        Reference::Given(v) => format!("reference {v:.5e}"),
     };
     Some((
         Chart {
             title: format!("{title}: {reference_text}"),
-            x_label: "wall time of the run, s".into(),
+            x_label: cost.label().into(),
             y_label: q.error_label().into(),
             series,
             log_x: true,
             log_y: true,
-            legend_at: Corner::UpperRight,
+            legend_at: Corner::LowerLeft,
         },
         front,
     ))
@@ -373,6 +399,7 @@ mod tests {
             value: value.into(),
             fineness,
             wall_time_s: Some(t),
+            cpu_time_s: Some(t),
             result: Ok(LevelResult {
                 k_m2: Some(k),
                 ..LevelResult::default()
@@ -391,6 +418,7 @@ mod tests {
                 value: "8".into(),
                 fineness: 8.0,
                 wall_time_s: None,
+                cpu_time_s: None,
                 result: Err("does not percolate".into()),
             },
         ];

@@ -184,7 +184,10 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> Option<(f64, f64)> {
         return None;
     }
     if log {
-        return Some((lo / 1.5, hi * 1.5));
+        // Whole decades, so that a narrow range still has labelled ticks.
+        let lo = 10f64.powf((lo / 1.5).log10().floor());
+        let hi = 10f64.powf((hi * 1.5).log10().ceil());
+        return Some((lo, hi));
     }
     let span = if hi > lo {
         hi - lo

@@ -1,15 +1,16 @@
-# A tiny filtration scene for the compare / sweep tests: 8 µm particles through a 2×2×2 simple
-# cubic array of spheres (sc.mhd, written by the test with `poretrap generate sc-array`), a
-# quarter pore volume at 5 % by volume.
+# A tiny filtration scene for the compare / sweep tests: 10 µm particles through a 2×2×2 simple
+# cubic array of spheres (sc.mhd, 32³ voxels of 2 µm, percolation diameter 15 µm, written by the
+# test with `poretrap generate sc-array`), one pore volume at 10 % by volume: about a dozen
+# particles, most of them strained.
 version: 1
 name: tiny
 seed: 5
 image: { path: sc.mhd }
 flow: { sides: wall }
 particles:
-  diameter: 8 um
-  concentration: 5 %
+  diameter: 10 um
+  concentration: 10 %
   gravity: false
 coupling:
   darcy_velocity: 1 mm/s
-  pore_volumes: 0.25
+  pore_volumes: 1

@@ -1,6 +1,6 @@
-# A flow-only scene for the flow-resolution convergence test: one cell of a simple cubic sphere
-# array (sc.mhd, 24³ voxels, written by the test), symmetry sides.
+# A flow-only scene for the flow-resolution convergence test: a circular tube along x (tube.mhd,
+# radius 12 voxels, 24 long, written by the test with `poretrap generate tube`), wall sides.
 version: 1
 name: tiny-flow
-image: { path: sc.mhd }
-flow: { sides: symmetry }
+image: { path: tube.mhd }
+flow: { sides: wall }

@@ -95,8 +95,13 @@ pub fn compare(
     let mut results = Vec::new();
     let mut records = Vec::new();
     for d in dirs {
-        let r = read_results(d)?;
-        records.push(read_run_records(d, &r)?);
+        let mut r = read_results(d)?;
+        let rec = read_run_records(d, &r)?;
+        // The sample description beside results.json (its clean-bed k0 is compared too).
+        if let Ok(rec) = &rec {
+            r["records"] = serde_json::json!({ "sample": serde_json::to_value(&rec.sample)? });
+        }
+        records.push(rec);
         results.push(r);
     }
     let names: Vec<String> = results

@@ -192,8 +192,27 @@ const ROWS: &[(&str, &str, &str, Extract)] = &[
     }),
     ("porosity", "porosity", "", read_number),
     ("connected_porosity", "connected porosity", "", read_number),
-    ("permeability.k_m2", "permeability k", "m²", read_number),
-    ("permeability.k_mD", "permeability k", "mD", read_number),
+    (
+        "permeability.k_m2",
+        "permeability k (results.json)",
+        "m²",
+        read_number,
+    ),
+    (
+        "permeability.k_mD",
+        "permeability k (results.json)",
+        "mD",
+        read_number,
+    ),
+    (
+        "records.sample.clean_permeability_m2",
+        "clean-bed k0 (sample.json)",
+        "m²",
+        |r, p| match at(r, "records") {
+            None => Cell::missing("flow-only run: no sample.json (k above is the clean bed)"),
+            Some(_) => read_number(r, p),
+        },
+    ),
     (
         "flow.0.iterations",
         "flow solver iterations",
@@ -317,6 +336,12 @@ const ROWS: &[(&str, &str, &str, Extract)] = &[
         "filtration.work.particle_steps",
         "particle steps",
         "",
+        read_number,
+    ),
+    (
+        "flow.0.time_s",
+        "time: clean-bed flow solve",
+        "s",
         read_number,
     ),
     (

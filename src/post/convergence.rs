@@ -443,6 +443,7 @@ mod tests {
             &e,
             StudyQuantity::Permeability,
             &r,
+            Cost::Wall,
         )
         .unwrap();
         assert_eq!(front, vec![0, 2]);

@@ -613,7 +613,7 @@ mod tests {
         assert!(table.contains("| permeability k "), "{table}");
         assert!(table.contains("+0.00 %"), "{table}");
         assert!(
-            table.contains("[1] A: filtration.lambda.lambda_of_sigma.fits: too few windows"),
+            table.contains("] A, B: filtration.lambda.lambda_of_sigma.fits: too few windows"),
             "{table}"
         );
     }

@@ -286,6 +286,37 @@ pub fn pareto_front(points: &[(usize, f64, f64)]) -> Vec<usize> {
     front.into_iter().map(|p| p.0).collect()
 }
 
+/// The corner of a log-log plot of `points` (index, x, y) with the fewest points in its
+/// quadrant, for the legend (lower left when the points leave more than one free).
+fn emptiest_corner(points: &[(usize, f64, f64)]) -> Corner {
+    let mid = |v: Vec<f64>| {
+        let (lo, hi) = v
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                (a.min(*x), b.max(*x))
+            });
+        0.5 * (lo + hi)
+    };
+    let xm = mid(points.iter().map(|p| p.1.ln()).collect());
+    let ym = mid(points.iter().map(|p| p.2.ln()).collect());
+    let count = |left: bool, low: bool| {
+        points
+            .iter()
+            .filter(|p| (p.1.ln() <= xm) == left && (p.2.ln() <= ym) == low)
+            .count()
+    };
+    [
+        (Corner::LowerLeft, count(true, true)),
+        (Corner::UpperRight, count(false, false)),
+        (Corner::UpperLeft, count(true, false)),
+        (Corner::LowerRight, count(false, true)),
+    ]
+    .into_iter()
+    .min_by_key(|c| c.1)
+    .map(|c| c.0)
+    .unwrap_or_default()
+}
+
 /// Which cost the speed-against-error chart puts on its x axis.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Cost {
@@ -384,7 +415,7 @@ pub fn speed_error_chart(
             series,
             log_x: true,
             log_y: true,
-            legend_at: Corner::LowerLeft,
+            legend_at: emptiest_corner(&points),
         },
         front,
     ))
@@ -450,9 +481,7 @@ mod tests {
         assert!(chart.log_x && chart.log_y);
         // Three levels with an error > 0 and the front line.
         assert_eq!(chart.series.len(), 4);
-        assert!(chart
-            .title
-            .ends_with("reference image.downsample = 1 (20.000 s)"));
+        assert_eq!(chart.title, "t: reference 1 (20.000 s)");
         // A given (analytic) value: every level has an error.
         let e = errors(&levels, &Reference::Given(1.0), StudyQuantity::Permeability);
         assert_eq!(e[1].error, Some(0.0));

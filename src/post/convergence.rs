@@ -286,30 +286,36 @@ pub fn pareto_front(points: &[(usize, f64, f64)]) -> Vec<usize> {
     front.into_iter().map(|p| p.0).collect()
 }
 
-/// The corner of a log-log plot of `points` (index, x, y) with the fewest points in its
-/// quadrant, for the legend (lower left when the points leave more than one free).
+/// The corner of a log-log plot of `points` (index, x, y) whose legend-sized region (65 % of
+/// the width, 35 % of the height, on the whole-decade axes the plot draws) holds the fewest
+/// points.
 fn emptiest_corner(points: &[(usize, f64, f64)]) -> Corner {
-    let mid = |v: Vec<f64>| {
+    let axis = |v: Vec<f64>| {
         let (lo, hi) = v
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
                 (a.min(*x), b.max(*x))
             });
-        0.5 * (lo + hi)
+        let lo = (lo / 1.5).log10().floor();
+        let hi = (hi * 1.5).log10().ceil();
+        move |x: f64| (x.log10() - lo) / (hi - lo).max(1e-12)
     };
-    let xm = mid(points.iter().map(|p| p.1.ln()).collect());
-    let ym = mid(points.iter().map(|p| p.2.ln()).collect());
+    let u = axis(points.iter().map(|p| p.1).collect());
+    let v = axis(points.iter().map(|p| p.2).collect());
     let count = |left: bool, low: bool| {
         points
             .iter()
-            .filter(|p| (p.1.ln() <= xm) == left && (p.2.ln() <= ym) == low)
+            .filter(|p| {
+                let (x, y) = (u(p.1), v(p.2));
+                (if left { x < 0.65 } else { x > 0.35 }) && (if low { y < 0.35 } else { y > 0.65 })
+            })
             .count()
     };
     [
         (Corner::LowerLeft, count(true, true)),
         (Corner::UpperRight, count(false, false)),
-        (Corner::UpperLeft, count(true, false)),
         (Corner::LowerRight, count(false, true)),
+        (Corner::UpperLeft, count(true, false)),
     ]
     .into_iter()
     .min_by_key(|c| c.1)

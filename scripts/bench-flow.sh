@@ -21,7 +21,7 @@ foam_runs="${FOAM_RUNS:-1}"
 cargo build --release --quiet
 work=$(mktemp -d /tmp/poretrap-bench-flow.XXXXXX)
 # A private copy, so a rebuild during a long benchmark cannot swap the binary under it.
-cp target/release/poretrap "$work/poretrap"
+cp "${CARGO_TARGET_DIR:-target}/release/poretrap" "$work/poretrap"
 bin="$work/poretrap"
 berea="${PORETRAP_SHARED_DATA:-$PWD/../shared/data}/berea/berea_200_crop.raw.gz"
 

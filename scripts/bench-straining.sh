@@ -13,7 +13,7 @@ n="${N:-200}"
 ratios="${RATIOS:-0.25 0.5 0.75 1 1.25}"
 cargo build --release --quiet
 work=$(mktemp -d /tmp/poretrap-bench-straining.XXXXXX)
-cp target/release/poretrap "$work/poretrap"
+cp "${CARGO_TARGET_DIR:-target}/release/poretrap" "$work/poretrap"
 berea="${PORETRAP_SHARED_DATA:-$PWD/../shared/data}/berea/berea_200_crop.raw.gz"
 # Percolation diameter along x and connected pore volume of the crop, from poretrap inspect.
 read -r d_perc_um pore_volume_m3 < <("$work/poretrap" inspect "$berea" --dims 200,200,200 \

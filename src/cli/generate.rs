@@ -6,6 +6,7 @@ use poretrap::image::synthetic::{
     boolean_spheres, circular_tube, plane_channel, random_sphere_pack, sphere_array, square_duct,
     Lattice, RadiusDistribution,
 };
+use poretrap::image::synthetic_hard::{carve_cavities, dead_end_channel, grey_image, sieve};
 use poretrap::image::voxel::{PoreMask, Samples, VoxelImage};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -28,6 +29,12 @@ pub enum Kind {
     SpherePack,
     /// Random overlapping grains, Boolean model (--dims, --porosity, --radius..., --seed).
     Grains,
+    /// Open box along x with a plate across it pierced by square holes (--dims, --plate-at,
+    /// --thickness, --hole, --holes-per-side): clogs when particles wider than a hole arrive.
+    Sieve,
+    /// Channel under the top (z) face with dead-end pockets hanging below it (--dims,
+    /// --channel, --pocket, --pockets).
+    DeadEnds,
 }
 
 #[derive(clap::Args, Debug)]
@@ -73,17 +80,73 @@ pub struct Args {
     dims: Option<[usize; 3]>,
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Sieve: first x slice of the plate.
+    #[arg(long, default_value_t = 0)]
+    plate_at: usize,
+    /// Sieve: plate thickness, voxels.
+    #[arg(long, default_value_t = 2)]
+    thickness: usize,
+    /// Sieve: side of a square hole, voxels.
+    #[arg(long, default_value_t = 2)]
+    hole: usize,
+    /// Sieve: holes along y and along z.
+    #[arg(long, default_value_t = 2)]
+    holes_per_side: usize,
+    /// Dead ends: channel height, voxels.
+    #[arg(long, default_value_t = 6)]
+    channel: usize,
+    /// Dead ends: pocket side, voxels.
+    #[arg(long, default_value_t = 6)]
+    pocket: usize,
+    /// Dead ends: number of pockets.
+    #[arg(long, default_value_t = 3)]
+    pockets: usize,
+    /// Carve this many isolated spherical cavities into the solid (any kind), --cavity-radius
+    /// voxels each, at least radius + 2 voxels from any pore.
+    #[arg(long, default_value_t = 0)]
+    cavities: usize,
+    #[arg(long, default_value_t = 3.0)]
+    cavity_radius: f64,
+    /// Write a grey u8 image instead of labels: PORE,SOLID,SIGMA grey levels (pore level,
+    /// solid level, standard deviation of Gaussian noise), e.g. 60,180,20; --seed seeds it.
+    #[arg(long, value_name = "PORE,SOLID,SIGMA")]
+    grey: Option<String>,
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
     let voxel = poretrap::units::parse_quantity(&args.voxel_size, poretrap::units::Kind::Length)
         .context("--voxel-size")?;
-    let (mask, note) = build(&args, voxel)?;
-    let image = VoxelImage::new(
-        mask.dims,
-        Some(mask.voxel_size),
-        Samples::U8(mask.pore.iter().map(|&p| u8::from(!p)).collect()),
-    );
+    let (mut mask, mut note) = build(&args, voxel)?;
+    if args.cavities > 0 {
+        let (carved, n) = carve_cavities(&mask, args.cavities, args.cavity_radius, args.seed);
+        mask = carved;
+        note.push_str(&format!("; {n} isolated cavity voxels carved"));
+    }
+    let image = match &args.grey {
+        None => VoxelImage::new(
+            mask.dims,
+            Some(mask.voxel_size),
+            Samples::U8(mask.pore.iter().map(|&p| u8::from(!p)).collect()),
+        ),
+        Some(spec) => {
+            let v: Vec<f64> = spec
+                .split(',')
+                .map(|s| s.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .ok()
+                .filter(|v: &Vec<f64>| v.len() == 3 && v.iter().all(|x| x.is_finite()))
+                .with_context(|| {
+                    format!(
+                        "--grey {spec}: expected PORE,SOLID,SIGMA grey levels such as 60,180,20"
+                    )
+                })?;
+            note.push_str(&format!(
+                "; grey: pore {}, solid {}, noise σ {} (segment with a threshold, e.g. otsu)",
+                v[0], v[1], v[2]
+            ));
+            grey_image(&mask, v[0], v[1], v[2], args.seed)
+        }
+    };
     poretrap::image::read::write_image(&args.out, &image)
         .with_context(|| format!("writing {}", args.out.display()))?;
     let d = mask.dims;
@@ -160,6 +223,21 @@ fn build(args: &Args, voxel: f64) -> Result<(PoreMask, String)> {
             let note = format!("; {} grains", p.spheres.len());
             (p.mask, note)
         }
+        Kind::Sieve => (
+            sieve(
+                dims(args)?,
+                voxel,
+                args.plate_at,
+                args.thickness,
+                args.hole,
+                args.holes_per_side,
+            ),
+            String::new(),
+        ),
+        Kind::DeadEnds => (
+            dead_end_channel(dims(args)?, voxel, args.channel, args.pocket, args.pockets),
+            String::new(),
+        ),
         _ => unreachable!("lattices handled above"),
     })
 }

@@ -25,6 +25,11 @@ pub struct Args {
     /// coupling interval. SIGTERM always writes one at the next interval boundary and stops.
     #[arg(long, value_name = "SECONDS", default_value_t = 300.0)]
     checkpoint_every: f64,
+    /// Override a manifest key for this run, checked as if it were in the file (repeatable):
+    /// `--set coupling.pore_volumes=0.2 --set particles.diameter="8 um"`. plan.yaml holds the
+    /// result.
+    #[arg(long = "set", value_name = "KEY=VALUE", conflicts_with = "resume")]
+    set: Vec<String>,
 }
 
 extern "C" fn on_sigterm(_: libc::c_int) {
@@ -54,6 +59,17 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             let manifest = args.manifest.as_ref().context("a manifest is required")?;
             let out = args.out.clone().context("--out is required")?;
             let mut loaded = poretrap::manifest::from_path(manifest)?;
+            if !args.set.is_empty() {
+                let mut m = loaded.manifest.clone();
+                for arg in &args.set {
+                    let Some((key, value)) = arg.split_once('=') else {
+                        bail!("--set {arg}: expected KEY=VALUE such as coupling.pore_volumes=0.2");
+                    };
+                    m = poretrap::manifest::overrides::apply(&m, key.trim(), value, manifest)?;
+                }
+                let plan = poretrap::manifest::validate::validate(&m, manifest)?;
+                loaded = poretrap::manifest::Loaded { manifest: m, plan };
+            }
             // plan.yaml must rerun from anywhere: the image path becomes absolute.
             let image = loaded
                 .plan
@@ -98,8 +114,24 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
         Err(e) => return Err(e),
     };
+    if let Some(t) = results.segmentation_threshold {
+        println!(
+            "segmented at grey threshold {t}: porosity {:.5} (connected {:.5})",
+            results.porosity, results.connected_porosity
+        );
+    }
     for k in &results.permeability_by_axis {
         println!("k_{} = {:.6e} m2 = {:.2} mD", k.axis, k.k_m2, k.k_md);
+    }
+    if let Some(f) = &results.filtration {
+        let m = &f.mechanisms;
+        println!(
+            "particles: injected {}, exited {}, retained {} (straining {}, bridging {}, deposition {}), in flight {}",
+            f.injected, f.exited, f.retained, m.straining, m.bridging, m.deposition, f.in_flight
+        );
+    }
+    for line in results.checks.iter().flat_map(|c| c.lines()) {
+        println!("{line}");
     }
     println!("results in {}", out.join("results.json").display());
     Ok(ExitCode::SUCCESS)

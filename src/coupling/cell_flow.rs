@@ -109,6 +109,9 @@ impl SolvedFlow for CellCentredFlow {
     fn pressure_drop(&self) -> f64 {
         self.pressure_drop
     }
+    fn max_speed(&self) -> Option<f64> {
+        Some(super::speed_bound_of(self.u.iter().copied()))
+    }
 }
 
 #[cfg(test)]

@@ -22,6 +22,24 @@ pub trait SolvedFlow: FluidVelocity {
     fn permeability(&self) -> f64;
     /// Pressure drop that drives the scaled flow (constant-rate injection), Pa.
     fn pressure_drop(&self) -> f64;
+    /// An upper bound of the fluid speed |u| anywhere in the sample, m/s (the energy bound of
+    /// the particles: a particle carried by the drag moves no faster); `None` when unknown.
+    fn max_speed(&self) -> Option<f64> {
+        None
+    }
+}
+
+/// Bound of |u| for a field interpolated with non-negative weights (and mirrored values) from
+/// the samples `u`: the interpolated component c never exceeds max |u_c|, so
+/// |u| ≤ √(Σ_c max |u_c|²), m/s.
+pub fn speed_bound_of(u: impl Iterator<Item = [f64; 3]>) -> f64 {
+    let mut m = [0.0f64; 3];
+    for v in u {
+        for c in 0..3 {
+            m[c] = m[c].max(v[c].abs());
+        }
+    }
+    (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt()
 }
 
 /// A flow solver the loop can call again after the pore space changed.
@@ -61,6 +79,10 @@ pub struct ParticleWork {
     pub time_s: f64,
     /// Threads it ran on.
     pub threads: usize,
+    /// Largest speed of any particle at the end of any DEM macro step, m/s; `None` when the
+    /// solver does not report it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_particle_speed_m_s: Option<f64>,
 }
 
 impl ParticleWork {

@@ -36,6 +36,9 @@ impl SolvedFlow for ScaledStokes {
     fn pressure_drop(&self) -> f64 {
         self.pressure_drop
     }
+    fn max_speed(&self) -> Option<f64> {
+        Some(self.sampler.speed_bound() * self.scale.abs())
+    }
 }
 
 /// Native flow with warm starts between re-solves.
@@ -43,6 +46,8 @@ pub struct NativeFlow {
     pub params: StokesParams,
     pub darcy_velocity: f64,
     last: Option<FluidField>,
+    /// The first solve's field: the clean bed (results.json's k and vtk/flow are of it).
+    clean: Option<FluidField>,
     /// Iterations of every solve so far.
     pub iterations: Vec<usize>,
 }
@@ -53,6 +58,7 @@ impl NativeFlow {
             params,
             darcy_velocity,
             last: None,
+            clean: None,
             iterations: Vec::new(),
         }
     }
@@ -62,6 +68,11 @@ impl NativeFlow {
     /// The last solved field (the clean bed after the first solve).
     pub fn last_field(&self) -> Option<&FluidField> {
         self.last.as_ref()
+    }
+
+    /// The first solved field: the clean bed (re-solves after painting do not replace it).
+    pub fn clean_field(&self) -> Option<&FluidField> {
+        self.clean.as_ref().or(self.last.as_ref())
     }
 }
 
@@ -97,6 +108,9 @@ impl FlowSolver for NativeFlow {
         }
         self.iterations.push(field.iterations);
         let flow = self.scaled(&field);
+        if self.clean.is_none() {
+            self.clean = Some(field.clone());
+        }
         self.last = Some(field);
         Ok(Box::new(flow))
     }
@@ -194,6 +208,8 @@ impl ParticleSolver for NativeParticles {
         self.work.particle_steps += stats.particle_steps;
         self.work.contact_particle_steps += stats.contact_particle_steps;
         self.work.touching_particle_steps += stats.touching_particle_steps;
+        let fastest = self.work.max_particle_speed_m_s.unwrap_or(0.0);
+        self.work.max_particle_speed_m_s = Some(fastest.max(stats.max_speed));
         if stats.non_finite {
             bail!(
                 "particles: non-finite particle state at t = {:e} s (time step too long for the contact stiffness?)",
@@ -243,6 +259,7 @@ impl ParticleSolver for NativeParticles {
         out.u64(self.work.contact_particle_steps);
         out.u64(self.work.touching_particle_steps);
         out.f64(self.work.time_s);
+        out.opt_f64(self.work.max_particle_speed_m_s);
         Ok(())
     }
 
@@ -254,6 +271,7 @@ impl ParticleSolver for NativeParticles {
         self.work.contact_particle_steps = input.u64("contact particle steps")?;
         self.work.touching_particle_steps = input.u64("touching particle steps")?;
         self.work.time_s = input.f64("particle solver time")?;
+        self.work.max_particle_speed_m_s = input.opt_f64("largest particle speed")?;
         self.injector.restore_progress(progress);
         self.set = set;
         Ok(())

@@ -73,6 +73,10 @@ impl SolvedFlow for ScaledFoamFlow {
     fn pressure_drop(&self) -> f64 {
         self.pressure_drop
     }
+    fn max_speed(&self) -> Option<f64> {
+        let v = &self.velocity;
+        Some(super::speed_bound_of(v.u.iter().copied()) * v.scale.abs())
+    }
 }
 
 /// One re-solve: the case folder, simpleFoam's iterations and the permeability.

@@ -51,6 +51,9 @@ pub struct CoupledRun {
     pub clogged_at: Option<f64>,
     /// What the particle solver spent.
     pub particle_work: ParticleWork,
+    /// Largest fluid-speed bound ([`SolvedFlow::max_speed`]) of the flows this loop used (a
+    /// resumed loop: since the resume), m/s; `None` when the flow solver does not tell.
+    pub max_fluid_speed_m_s: Option<f64>,
 }
 
 /// The loop's own progress: with the solvers' states (`save_state`), all a resumed run needs.
@@ -63,7 +66,7 @@ pub struct LoopState {
     /// Retained particle volume when the pore space was last painted, m³.
     pub painted_volume: f64,
     pub painted_voxels: usize,
-    /// Spheres (centre m, radius m) painted at the last re-solve; the walls follow from them.
+    /// Spheres (centre m, radius m) painted at the last re-solve.
     pub painted: Vec<([f64; 3], f64)>,
     pub flow_solves: usize,
     pub clogged_at: Option<f64>,
@@ -129,13 +132,14 @@ pub fn run_loop_from(
     at_boundary: &mut AtBoundary<'_>,
 ) -> Result<CoupledRun> {
     let pore_volume = clean.pore.iter().filter(|&&p| p).count() as f64 * clean.voxel_size.powi(3);
-    let mut walls = if state.painted.is_empty() {
-        WallField::from_mask_closed(clean, schedule.axis).context("particles: pore walls")?
-    } else {
-        let (painted, _) = paint_spheres(clean, &state.painted);
-        WallField::from_mask_closed(&painted, schedule.axis)
-            .context("particles: pore walls after painting")?
-    };
+    // The particles' walls are the clean grains, always: retained particles stay in the particle
+    // solver as fixed spheres, and their sphere contacts are what holds the others. Painting
+    // them into the walls as well (as this loop did first) counted each such contact twice, and
+    // put a released particle, and any particle touching a newly painted one, deep inside voxel
+    // walls: the hard cases (cases/hard/clog) saw particles at 3 m/s in a 0.04 m/s flow.
+    let walls =
+        WallField::from_mask_closed(clean, schedule.axis).context("particles: pore walls")?;
+    let mut max_fluid_speed = flow.max_speed();
     let steps = (schedule.duration / schedule.interval).ceil().max(1.0) as usize;
     let first = if state.clogged_at.is_some() {
         steps
@@ -163,8 +167,10 @@ pub fn run_loop_from(
                 Ok(space) => {
                     flow = flow_solver.solve(&space.fluid)?;
                     state.flow_solves += 1;
-                    walls = WallField::from_mask_closed(&painted, schedule.axis)
-                        .context("particles: pore walls after painting")?;
+                    max_fluid_speed = match (max_fluid_speed, flow.max_speed()) {
+                        (Some(a), Some(b)) => Some(a.max(b)),
+                        _ => None,
+                    };
                     particles.flow_changed(flow.as_ref(), &mut state.events);
                     state.painted_volume = retained_volume;
                     state.painted_voxels = n;
@@ -203,5 +209,6 @@ pub fn run_loop_from(
         flow_solves: state.flow_solves,
         clogged_at: state.clogged_at,
         particle_work: particles.work(),
+        max_fluid_speed_m_s: max_fluid_speed,
     })
 }

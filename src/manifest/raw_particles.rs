@@ -24,8 +24,14 @@ pub struct ParticlesSection {
     /// native (default) or liggghts.
     #[serde(default)]
     pub solver: ParticleSolverName,
-    /// Particle diameter (the median when `diameter_sigma_ln` is set), e.g. "10 um".
-    pub diameter: Length,
+    /// Particle diameter (the median when `diameter_sigma_ln` is set), e.g. "10 um". Required
+    /// unless `size_classes` is set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diameter: Option<Length>,
+    /// A discrete size distribution instead of `diameter`: classes of one diameter each, with
+    /// the fraction of the injected particles (by number) in that class; the fractions sum to 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub size_classes: Option<Vec<SizeClass>>,
     /// Standard deviation of ln d for a lognormal size distribution; absent: one size.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub diameter_sigma_ln: Option<f64>,
@@ -50,6 +56,16 @@ pub struct ParticlesSection {
     /// Gravity along −z (9.81 m/s²) with buoyancy. Default true.
     #[serde(default = "default_true")]
     pub gravity: bool,
+}
+
+/// One class of a discrete size distribution.
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SizeClass {
+    /// Diameter of the particles of this class, e.g. "2 um".
+    pub diameter: Length,
+    /// Fraction of the injected particles, by number, in this class (0 to 1).
+    pub number_fraction: f64,
 }
 
 fn default_particle_density() -> Density {

@@ -1,7 +1,8 @@
 //! Checks of the `particles` and `coupling` sections, and the DEM parameters built from them.
 
+use super::quantity::Length;
 use super::raw_particles::ParticleSolverName;
-use super::raw_particles::{CouplingSection, ParticlesSection};
+use super::raw_particles::{CouplingSection, ParticlesSection, SizeClass};
 use crate::native::dem::{DemParams, SizeDistribution};
 use crate::pipeline::plan::{FlowPlan, ParticlePlan, ParticleSolverKind};
 
@@ -11,25 +12,22 @@ pub fn validate_particles(
     flow: &FlowPlan,
     seed: u64,
 ) -> Result<ParticlePlan, String> {
-    let d = p.diameter.si;
-    if d <= 0.0 {
-        return Err(format!(
-            "particles.diameter: expected a positive length, got '{}'",
-            p.diameter.text
-        ));
-    }
-    let diameter = match p.diameter_sigma_ln {
-        None => SizeDistribution::Constant(d),
-        Some(s) if s > 0.0 && s < 2.0 => SizeDistribution::LogNormal {
-            median: d,
-            sigma_ln: s,
-            min: d * (-3.0 * s).exp(),
-            max: d * (3.0 * s).exp(),
-        },
-        Some(s) => {
-            return Err(format!(
-                "particles.diameter_sigma_ln: expected a standard deviation of ln d between 0 and 2, got {s}"
-            ))
+    let diameter = match (&p.diameter, &p.size_classes) {
+        (Some(d), None) => one_size(d, p.diameter_sigma_ln)?,
+        (None, Some(classes)) => {
+            if p.diameter_sigma_ln.is_some() {
+                return Err(
+                    "particles.diameter_sigma_ln: applies to `diameter`, not to `size_classes`"
+                        .into(),
+                );
+            }
+            size_table(classes)?
+        }
+        (Some(_), Some(_)) => {
+            return Err("particles: give either `diameter` or `size_classes`, not both".into())
+        }
+        (None, None) => {
+            return Err("particles: missing `diameter` (e.g. '10 um') or `size_classes`".into())
         }
     };
     let conc = p.concentration.si;
@@ -130,4 +128,60 @@ pub fn validate_particles(
         interval: c.interval.as_ref().map(|t| t.si),
         flow_update: c.flow_update,
     })
+}
+
+/// One diameter, or a lognormal around it truncated at ±3σ in ln d.
+fn one_size(d: &Length, sigma_ln: Option<f64>) -> Result<SizeDistribution, String> {
+    if d.si <= 0.0 {
+        return Err(format!(
+            "particles.diameter: expected a positive length, got '{}'",
+            d.text
+        ));
+    }
+    match sigma_ln {
+        None => Ok(SizeDistribution::Constant(d.si)),
+        Some(s) if s > 0.0 && s < 2.0 => Ok(SizeDistribution::LogNormal {
+            median: d.si,
+            sigma_ln: s,
+            min: d.si * (-3.0 * s).exp(),
+            max: d.si * (3.0 * s).exp(),
+        }),
+        Some(s) => Err(format!(
+            "particles.diameter_sigma_ln: expected a standard deviation of ln d between 0 and 2, got {s}"
+        )),
+    }
+}
+
+/// The discrete table of `size_classes`: positive diameters, number fractions in (0, 1]
+/// summing to 1 within 1e-6.
+fn size_table(classes: &[SizeClass]) -> Result<SizeDistribution, String> {
+    if classes.is_empty() {
+        return Err("particles.size_classes: expected at least one class".into());
+    }
+    for (i, c) in classes.iter().enumerate() {
+        if c.diameter.si <= 0.0 {
+            return Err(format!(
+                "particles.size_classes[{i}].diameter: expected a positive length, got '{}'",
+                c.diameter.text
+            ));
+        }
+        if !(c.number_fraction > 0.0 && c.number_fraction <= 1.0) {
+            return Err(format!(
+                "particles.size_classes[{i}].number_fraction: expected a fraction in (0, 1], got {}",
+                c.number_fraction
+            ));
+        }
+    }
+    let sum: f64 = classes.iter().map(|c| c.number_fraction).sum();
+    if (sum - 1.0).abs() > 1e-6 {
+        return Err(format!(
+            "particles.size_classes: the number fractions sum to {sum}, expected 1"
+        ));
+    }
+    Ok(SizeDistribution::Table(
+        classes
+            .iter()
+            .map(|c| (c.diameter.si, c.number_fraction))
+            .collect(),
+    ))
 }

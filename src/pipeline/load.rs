@@ -12,6 +12,9 @@ use anyhow::{bail, Context, Result};
 pub struct LoadedMask {
     pub mask: PoreMask,
     pub voxel_size_known: bool,
+    /// The grey threshold that segmented the image (Otsu's when `threshold: otsu`); `None`
+    /// for a labelled image.
+    pub threshold: Option<f64>,
 }
 
 /// Read, crop, segment and downsample as the plan says.
@@ -24,6 +27,13 @@ pub fn load_pore_mask(image: &ImagePlan) -> Result<LoadedMask> {
     let (voxel_size, known) = match img.voxel_size {
         Some(v) => (v, true),
         None => (1.0, false),
+    };
+    let threshold = match &image.segmentation {
+        crate::image::segment::Segmentation::Label(_) => None,
+        crate::image::segment::Segmentation::Threshold { value, .. } => Some(*value),
+        crate::image::segment::Segmentation::Otsu { .. } => {
+            Some(crate::image::segment::otsu_threshold(&img))
+        }
     };
     let mut mask = segment(&img, &image.segmentation, voxel_size);
     drop(img);
@@ -40,6 +50,7 @@ pub fn load_pore_mask(image: &ImagePlan) -> Result<LoadedMask> {
     Ok(LoadedMask {
         mask,
         voxel_size_known: known,
+        threshold,
     })
 }
 

@@ -41,6 +41,8 @@ pub struct ParticleOutcome {
     pub particle_solver: &'static str,
     /// LIGGGHTS runs: what the drag exchanges cost.
     pub exchange: Option<ExchangeStats>,
+    /// How the run ended; NaN, mass balance and energy checks.
+    pub checks: super::run_checks::RunChecks,
 }
 
 /// Solve the clean flow (native or OpenFOAM), then run the coupling loop with the native DEM
@@ -81,6 +83,7 @@ pub fn run_particles(
     let stage = Stage::start(&format!("clean-bed flow along {axis}"));
     let flow = flow_solver.solve(fluid)?;
     stage.finish();
+
     let k0 = flow.permeability();
     let length = fluid.dims[axis.index()] as f64 * fluid.voxel_size;
     let porosity = fluid.porosity();
@@ -197,11 +200,13 @@ pub fn run_particles(
         None => None,
     };
     let clean_flow = match (&native_flow, foam_flow.as_mut()) {
-        (Some(n), _) => n.last_field().map(super::flow_stage::outcome_of_native),
+        (Some(n), _) => n.clean_field().map(super::flow_stage::outcome_of_native),
         (None, Some(f)) => f.first.take(),
         (None, None) => None,
     }
     .context("particles: the clean-bed flow is missing")?;
+    let checks =
+        super::run_checks::check_run(&run, &run.intervals, &particles.dem, pore_volume_time);
     let work = WorkReport {
         work: run.particle_work,
         particle_steps_per_s_per_thread: run.particle_work.steps_per_s_per_thread(),
@@ -215,6 +220,7 @@ pub fn run_particles(
             ParticleSolverKind::Liggghts => "liggghts",
         },
         exchange,
+        checks,
     })
 }
 

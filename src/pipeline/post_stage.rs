@@ -106,7 +106,7 @@ fn merge_results(dir: &Path, filtration: &Filtration) -> Result<()> {
     };
     let mut section = serde_json::to_value(filtration)?;
     // What the particle solver spent is not in the records: keep what the run wrote.
-    for key in ["work", "particle_solver", "exchange"] {
+    for key in ["work", "particle_solver", "exchange", "checks"] {
         if let Some(v) = obj.get("filtration").and_then(|f| f.get(key)).cloned() {
             section[key] = v;
         }

@@ -36,6 +36,9 @@ pub struct RunOptions {
 #[derive(Debug, Serialize)]
 pub struct RunResults {
     pub name: String,
+    /// The grey threshold that segmented the image (Otsu's for `image.threshold: otsu`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub segmentation_threshold: Option<f64>,
     pub porosity: f64,
     /// Connected porosity along the first flow axis.
     pub connected_porosity: f64,
@@ -50,6 +53,9 @@ pub struct RunResults {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub filtration: Option<crate::post::analysis::Filtration>,
     pub timings_s: Timings,
+    /// Also in filtration.checks; for the terminal.
+    #[serde(skip)]
+    pub checks: Option<super::run_checks::RunChecks>,
 }
 
 #[derive(Debug, Default, Serialize)]
@@ -93,6 +99,7 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
         );
     }
     let mask = loaded.mask;
+    let segmentation_threshold = loaded.threshold;
 
     let mut fields = Vec::new();
     let mut work = None;
@@ -125,7 +132,12 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
                 )?;
                 // events.csv and tables/intervals.csv were written as the run went
                 timings.particles += t.elapsed().as_secs_f64();
-                work = Some((outcome.work, outcome.particle_solver, outcome.exchange));
+                work = Some((
+                    outcome.work,
+                    outcome.particle_solver,
+                    outcome.exchange,
+                    outcome.checks,
+                ));
                 outcome.clean_flow
             }
         };
@@ -142,13 +154,15 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
     timings.output = t.elapsed().as_secs_f64();
     let t = Instant::now();
     // The same code as `poretrap post`: everything about the particles from the records.
+    let checks = work.as_ref().map(|w| w.3.clone());
     let filtration = match work {
-        Some((work, particle_solver, exchange)) => {
+        Some((work, particle_solver, exchange, checks)) => {
             let mut f =
                 post_outputs(out, &plan.post).context("post-processing the run's records")?;
             f.work = Some(serde_json::to_value(work)?);
             f.particle_solver = Some(particle_solver.to_string());
             f.exchange = exchange.map(serde_json::to_value).transpose()?;
+            f.checks = Some(serde_json::to_value(checks)?);
             Some(f)
         }
         None => None,
@@ -156,6 +170,7 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
     timings.post = t.elapsed().as_secs_f64();
     let results = RunResults {
         name: plan.name.clone(),
+        segmentation_threshold,
         porosity,
         connected_porosity,
         percolation_diameter_m,
@@ -167,6 +182,7 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
             total: start.elapsed().as_secs_f64(),
             ..timings
         },
+        checks,
     };
     write_json(&out.join("results.json"), &results)?;
     let provenance = Provenance {

@@ -90,6 +90,10 @@ pub struct Filtration {
     /// LIGGGHTS runs: what the drag exchanges cost (added by the run).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub exchange: Option<serde_json::Value>,
+    /// How the run ended, NaN, mass-balance and energy checks (added by the run,
+    /// `pipeline::run_checks`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub checks: Option<serde_json::Value>,
 }
 
 #[derive(Clone, Debug, Default, Serialize)]
@@ -414,6 +418,7 @@ pub fn analyse(
         work: None,
         particle_solver: None,
         exchange: None,
+        checks: None,
     };
     Analysis {
         filtration,

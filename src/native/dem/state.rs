@@ -219,6 +219,14 @@ impl ParticleSet {
         e
     }
 
+    /// Largest translational speed of one particle, m/s (0 without particles).
+    pub fn max_speed(&self) -> f64 {
+        self.velocity
+            .iter()
+            .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
+            .fold(0.0, f64::max)
+    }
+
     /// FNV-1a hash of ids, positions, velocities, radii and states (bit patterns): pins determinism.
     pub fn state_hash(&self) -> u64 {
         let mut h: u64 = 0xcbf29ce484222325;

@@ -55,6 +55,8 @@ pub struct StepStats {
     pub kinetic_energy: f64,
     /// Largest kinetic energy at a macro-step end, J.
     pub max_kinetic_energy: f64,
+    /// Largest speed of one particle at a macro-step end, m/s.
+    pub max_speed: f64,
     pub injected: u64,
     pub exited: u64,
     pub retained: u64,
@@ -220,6 +222,7 @@ impl Dem {
             }
             let ke = set.kinetic_energy(self.params.density);
             st.max_kinetic_energy = st.max_kinetic_energy.max(ke);
+            st.max_speed = st.max_speed.max(set.max_speed());
         }
         if st.macro_steps > 0 {
             st.active_fraction = act_sum / st.macro_steps as f64;

@@ -66,6 +66,20 @@ impl VelocitySampler {
         }
     }
 
+    /// Upper bound of the speed of [`Self::velocity`] anywhere, m/s: each component is
+    /// interpolated from face values with weights of magnitude summing to at most one, so
+    /// |u| ≤ √(Σ_c max |u_c|²) over the faces (outlet faces included).
+    pub fn speed_bound(&self) -> f64 {
+        let mut m = [0.0f64; 3];
+        for (c, m) in m.iter_mut().enumerate() {
+            *m = self.u[c].iter().fold(0.0, |a, v| a.max(v.abs()));
+            if c == self.axis {
+                *m = self.outlet.iter().fold(*m, |a, v| a.max(v.abs()));
+            }
+        }
+        (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt()
+    }
+
     #[inline(always)]
     fn cell(&self, p: [usize; 3]) -> u32 {
         self.map[linear(self.dims, p[0], p[1], p[2])]

@@ -1,10 +1,13 @@
 # Hard case: a sample that clogs completely (issue 8 item 3).
 # An open box (48 × 32 × 32 voxels of 2 µm) with a plate across it at x = 48–56 µm, pierced by
-# 2 × 2 square holes of 10 µm (the percolation diameter), made by
-#   poretrap generate sieve --dims 48,32,32 --plate-at 24 --thickness 4 --hole 5 \
+# 2 × 2 square holes of one voxel (2 µm, the percolation diameter), made by
+#   poretrap generate sieve --dims 48,32,32 --plate-at 24 --thickness 4 --hole 1 \
 #       --holes-per-side 2 --voxel-size 2um --out cases/hard/clog/sieve.mhd
-# 16 µm particles at 10 %, gravity off: each hole catches particles by straining; painted into
-# the pore space they seal it until no path is left (k → 0).
+# 16 µm particles at 10 %, gravity off: each hole catches a particle by straining; painted into
+# the pore space (a voxel turns solid when half of it is covered, coupling/paint.rs) the
+# particle seals its hole, and when all four are sealed no path is left (k → 0). (With 6 µm
+# holes the painted spheres left sub-voxel gaps open: k fell 39× but never to 0, the chamber
+# before the plate filled, and the injection stalled.)
 # Must show: the run ENDS CLEANLY when the sample clogs: results.json → filtration.checks
 # outcome "clogged" with the clogging time and pore volumes (also printed), k = 0 in the
 # interval table from then on; no NaN, exact mass balance, bounded energy up to then.

@@ -4,8 +4,8 @@
 #   <!-- bench:NAME begin -->  and  <!-- bench:NAME end -->,
 # with the date, the command, the machine (nproc, CPU model, load average at the start) and the
 # script's output (a Markdown table as it is, anything else in a code block). A section without
-# markers is appended at the end. A failing script leaves its section as it was and makes this
-# script fail.
+# markers is appended at the end. A failing or skipping script (its output starts with
+# "skipping", e.g. the data is missing) leaves its section as it was and makes this script fail.
 # Usage: scripts/bench-all.sh [NAME ...]        default: hard inspect (the short ones)
 #   NAME: hard (cases/hard, ~10 min), inspect (Berea 400³, ~30 s), straining (Berea 200³,
 #   ~30 min loaded), flow (native against OpenFOAM, hours for the 80³ cell: runs
@@ -31,6 +31,12 @@ for name in "${names[@]}"; do
   if ! "$script" "${args[@]}" > "$log"; then
     echo "bench-all: $script failed; its section of $file is left as it was" >&2
     cat "$log" >&2
+    rm -f "$log"
+    status=1
+    continue
+  fi
+  if grep -q '^skipping' "$log"; then
+    echo "bench-all: $script skipped ($(head -1 "$log")); its section of $file is left as it was" >&2
     rm -f "$log"
     status=1
     continue

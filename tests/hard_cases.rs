@@ -306,10 +306,8 @@ fn hard_isolated_pores_take_no_flow_and_no_particles() {
     assert!(isolated >= carved);
     for e in r.events.iter().filter(|e| e.position.is_some()) {
         let v = voxel_of(&with, e.position.unwrap());
-        assert!(
-            !(with.pore[v] && !a.fluid.pore[v]),
-            "a particle in an isolated pore"
-        );
+        let isolated_voxel = with.pore[v] && !a.fluid.pore[v];
+        assert!(!isolated_voxel, "a particle in an isolated pore");
     }
 }
 

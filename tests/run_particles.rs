@@ -181,10 +181,10 @@ fn check_post_outputs(run: &Path, injected: u64) {
 
 /// `poretrap post` on a copy of the run: the same filtration section; broken records refused.
 fn check_post_command(d: &Path, filtration: &serde_json::Value) {
-    // What the solver reports about itself (work, timings, its name) is not in the records,
-    // and the work differs between runs a and b.
+    // What the solver reports about itself (work, timings, its name, the run's checks) is not
+    // in the records, and the work differs between runs a and b.
     let without_work = |mut v: serde_json::Value| {
-        for key in ["work", "particle_solver", "exchange"] {
+        for key in ["work", "particle_solver", "exchange", "checks"] {
             v.as_object_mut().unwrap().remove(key);
         }
         v
@@ -199,6 +199,10 @@ fn check_post_command(d: &Path, filtration: &serde_json::Value) {
         "post keeps the run's work"
     );
     assert_eq!(r["filtration"]["particle_solver"], "native");
+    assert_eq!(
+        r["filtration"]["checks"]["outcome"], "completed",
+        "post keeps the run's checks"
+    );
     assert_eq!(&without_work(r["filtration"].clone()), filtration);
     // An interrupted run has no results.json: post writes one with the same section.
     std::fs::remove_file(d.join("b/results.json")).unwrap();

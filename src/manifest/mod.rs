@@ -62,7 +62,12 @@ pub fn from_path(file: &Path) -> Result<Loaded, ManifestError> {
 /// Read a manifest for a run: the loaded plan and the run's plan.yaml text, whose image path
 /// is made absolute so that plan.yaml reruns from anywhere.
 pub fn from_path_for_run(file: &Path) -> Result<(Loaded, String), ManifestError> {
-    let mut loaded = from_path(file)?;
+    Ok(for_run(from_path(file)?))
+}
+
+/// A loaded manifest made ready to run: the image path absolute (so plan.yaml reruns from any
+/// folder), and plan.yaml's text.
+pub fn for_run(mut loaded: Loaded) -> (Loaded, String) {
     let image = loaded
         .plan
         .image
@@ -71,7 +76,7 @@ pub fn from_path_for_run(file: &Path) -> Result<(Loaded, String), ManifestError>
         .unwrap_or_else(|_| loaded.plan.image.path.clone());
     loaded.manifest.image.path = image.display().to_string();
     let yaml = to_yaml(&loaded.manifest);
-    Ok((loaded, yaml))
+    (loaded, yaml)
 }
 
 /// The manifest with every default filled, as YAML (what `plan.yaml` holds).

@@ -14,6 +14,7 @@ pub mod plan;
 pub mod post_stage;
 pub mod provenance;
 pub mod run;
+pub mod run_checks;
 pub mod scene_plan;
 pub mod sweep;
 

@@ -336,7 +336,11 @@ const ROWS: &[(&str, &str, &str, Extract)] = &[
         "filtration.work.particle_steps",
         "particle steps",
         "",
-        read_number,
+        // LIGGGHTS' steps are counted by the exchange (filtration.work is the native DEM's)
+        |r, p| match at(r, "filtration.particle_solver").and_then(Value::as_str) {
+            Some("liggghts") => read_number(r, "filtration.exchange.particle_steps"),
+            _ => read_number(r, p),
+        },
     ),
     (
         "flow.0.time_s",

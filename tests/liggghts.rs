@@ -348,6 +348,23 @@ fn a_manifest_run_with_liggghts_balances_and_reruns_by_hand() {
     let dir = tempfile::tempdir().unwrap();
     let r = liggghts_run(dir.path(), "native", 0.3);
     assert_eq!(r["flow"][0]["solver"], "native", "{}", r["flow"]);
+    // the particle series shows LIGGGHTS' particles (as of each exchange): the last frame
+    // holds every particle still in the sample
+    let frames = dir.path().join("out/vtk/particles");
+    let mut names: Vec<_> = std::fs::read_dir(&frames)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    names.sort();
+    let last = std::fs::read_to_string(names.last().unwrap()).unwrap();
+    let f = &r["filtration"];
+    let present = f["in_flight"].as_u64().unwrap() + f["retained"].as_u64().unwrap();
+    assert!(present > 0);
+    assert!(
+        last.contains(&format!("NumberOfPoints=\"{present}\"")),
+        "{}: expected {present} points",
+        names.last().unwrap().display()
+    );
 }
 
 /// OpenFOAM flow × LIGGGHTS particles, the fully external pair, on the same small scene.

@@ -139,6 +139,24 @@ pub trait ParticleSolver {
     }
 }
 
+/// The snapshot of every particle of a DEM particle set (the native one, or the LIGGGHTS
+/// path's mirror of its atoms as of the last exchange).
+pub fn snapshot_of(set: &crate::native::dem::ParticleSet) -> Vec<ParticleSnapshot> {
+    use crate::native::dem::ParticleState;
+    (0..set.len())
+        .map(|i| ParticleSnapshot {
+            id: set.id[i],
+            position: set.position[i],
+            velocity: set.velocity[i],
+            diameter: 2.0 * set.radius[i],
+            retained: match set.state[i] {
+                ParticleState::Retained { mechanism, .. } => Some(mechanism),
+                ParticleState::Free => None,
+            },
+        })
+        .collect()
+}
+
 /// One particle at one instant, as the VTK time series shows it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ParticleSnapshot {

@@ -9,7 +9,7 @@ use super::native_state::{
 use super::{Balance, FlowSolver, ParticleSnapshot, ParticleSolver, ParticleWork, SolvedFlow};
 use crate::image::voxel::PoreMask;
 use crate::native::dem::{
-    Dem, DemParams, FluidVelocity, Injector, ParticleEvent, ParticleSet, ParticleState, WallField,
+    Dem, DemParams, FluidVelocity, Injector, ParticleEvent, ParticleSet, WallField,
 };
 use crate::native::stokes::{self, FluidField, StokesParams, VelocitySampler};
 use anyhow::{bail, Context, Result};
@@ -228,18 +228,7 @@ impl ParticleSolver for NativeParticles {
     }
 
     fn snapshot(&self) -> Vec<ParticleSnapshot> {
-        (0..self.set.len())
-            .map(|i| ParticleSnapshot {
-                id: self.set.id[i],
-                position: self.set.position[i],
-                velocity: self.set.velocity[i],
-                diameter: 2.0 * self.set.radius[i],
-                retained: match self.set.state[i] {
-                    ParticleState::Retained { mechanism, .. } => Some(mechanism),
-                    ParticleState::Free => None,
-                },
-            })
-            .collect()
+        super::snapshot_of(&self.set)
     }
 
     fn balance(&self) -> Balance {

@@ -579,6 +579,10 @@ impl Drop for LiggghtsParticles {
 }
 
 impl ParticleSolver for LiggghtsParticles {
+    fn snapshot(&self) -> Vec<crate::coupling::ParticleSnapshot> {
+        crate::coupling::snapshot_of(&self.set)
+    }
+
     fn advance(
         &mut self,
         flow: &dyn SolvedFlow,

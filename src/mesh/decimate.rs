@@ -18,6 +18,7 @@
 //!
 //! Units are the caller's (voxel units for the pore walls).
 
+use crate::geom::{cross, dot, norm, sub};
 use crate::mesh::marching::TriangleSoup;
 use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap};
@@ -84,23 +85,6 @@ fn eval(q: &Quadric, p: [f64; 3]) -> f64 {
         + q[7] * z * z
         + 2.0 * q[8] * z
         + q[9]
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
 }
 
 /// Smallest angle of triangle (a, b, c), degrees.

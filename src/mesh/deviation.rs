@@ -9,16 +9,11 @@
 //!
 //! Closest point on a triangle: Ericson, "Real-Time Collision Detection" (2005), §5.1.5.
 
+use crate::geom::{dot, sub};
 use crate::mesh::decimate::samples;
 use crate::mesh::marching::TriangleSoup;
 use std::collections::HashMap;
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
 fn axpy(p: [f64; 3], s: f64, d: [f64; 3]) -> [f64; 3] {
     [p[0] + s * d[0], p[1] + s * d[1], p[2] + s * d[2]]
 }

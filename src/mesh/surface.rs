@@ -14,6 +14,7 @@
 
 use std::collections::HashMap;
 
+use crate::geom::{cross, dot, sub};
 use crate::geom::{volume, Axis, Dims};
 use crate::image::voxel::PoreMask;
 use crate::mesh::marching::{level_set, Field};
@@ -431,22 +432,6 @@ fn shell_of_triangles(triangles: &[[u32; 3]], vertices: usize) -> Vec<usize> {
             *label.entry(r).or_insert(next)
         })
         .collect()
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// Unit normal of a triangle by the right-hand rule ([0, 0, 0] if degenerate).

@@ -27,10 +27,11 @@
 //! contacts along the wall normal, particle pairs along their line of centres, split by
 //! mobility). The tangential springs are left at the values that carry the friction forces.
 
+use super::contact::{static_overlap, tangential_stiffness};
 use super::integrate::{dot, drift, faxen, norm, Bodies, Env, Work};
-use super::params::{ContactModel, DemParams};
 use super::rolling::GLIDE_LENGTH;
 use super::state::{Spring, WALL};
+use crate::geom::{cross, scale, sub, unit};
 use std::f64::consts::PI;
 
 /// Largest number of contacts solved as one cluster (3 unknowns each).
@@ -79,50 +80,11 @@ struct Solution {
     overlap: Vec<f64>,
 }
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-fn unit(a: [f64; 3]) -> [f64; 3] {
-    let n = norm(a);
-    if n > 0.0 {
-        scale(a, 1.0 / n)
-    } else {
-        [0.0; 3]
-    }
-}
-
 /// Effective radius of a contact, m (R* = a for the wall).
 fn r_eff(a: f64, partner_radius: Option<f64>) -> f64 {
     match partner_radius {
         Some(b) => a * b / (a + b),
         None => a,
-    }
-}
-
-/// Overlap that carries the normal force `n_force` (N) for effective radius `r`, m.
-fn overlap_of(p: &DemParams, r: f64, n_force: f64) -> f64 {
-    match p.contact {
-        ContactModel::HertzMindlin => {
-            (n_force.max(0.0) / (4.0 / 3.0 * p.effective_modulus() * r.sqrt())).powf(2.0 / 3.0)
-        }
-        ContactModel::Linear { kn, .. } => n_force.max(0.0) / kn,
-    }
-}
-
-fn tangential_stiffness(p: &DemParams, r: f64, overlap: f64) -> f64 {
-    match p.contact {
-        ContactModel::HertzMindlin => 8.0 * p.effective_shear_modulus() * (r * overlap).sqrt(),
-        ContactModel::Linear { kn, kt_over_kn } => kn * kt_over_kn,
     }
 }
 
@@ -375,7 +337,7 @@ impl Geometry<'_> {
                     }
                 }
                 let overlap = (0..nc)
-                    .map(|c| overlap_of(p, reff[c], dot(force[c], normal[c])))
+                    .map(|c| static_overlap(p, reff[c], dot(force[c], normal[c])))
                     .collect();
                 return Some(Solution {
                     v,

@@ -214,3 +214,24 @@ pub fn contact_step(p: &DemParams, a: f64, speed: f64) -> f64 {
     };
     p.contact_step_fraction * tc
 }
+
+/// Overlap that carries the normal force `normal_force` (N) for effective radius `r_eff` (m):
+/// Hertz δ = (3F / (4E*√R*))^{2/3}, or F/k_n for the linear law, m.
+pub(super) fn static_overlap(p: &DemParams, r_eff: f64, normal_force: f64) -> f64 {
+    let f = normal_force.max(0.0);
+    match p.contact {
+        ContactModel::HertzMindlin => {
+            (f / (4.0 / 3.0 * p.effective_modulus() * r_eff.sqrt())).powf(2.0 / 3.0)
+        }
+        ContactModel::Linear { kn, .. } => f / kn,
+    }
+}
+
+/// Tangential stiffness at overlap δ (m) for effective radius `r_eff` (m), N/m: Mindlin
+/// 8G*√(R*δ), or kt_over_kn · k_n for the linear law (as in [`ContactLaw::force`]).
+pub(super) fn tangential_stiffness(p: &DemParams, r_eff: f64, overlap: f64) -> f64 {
+    match p.contact {
+        ContactModel::HertzMindlin => 8.0 * p.effective_shear_modulus() * (r_eff * overlap).sqrt(),
+        ContactModel::Linear { kn, kt_over_kn } => kn * kt_over_kn,
+    }
+}

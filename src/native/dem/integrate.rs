@@ -10,6 +10,7 @@ use super::state::{Mechanism, Spring, WALL};
 use super::stepsize::wall_contact_step;
 use super::walls::WallField;
 use super::FluidVelocity;
+pub(super) use crate::geom::{cross, dot, norm};
 use std::f64::consts::PI;
 
 /// Read-only view of all particles during one (sub-)step.
@@ -93,23 +94,6 @@ pub(super) struct Work {
     pub wall_free: bool,
     /// φ and wall normal at `x` from the last force evaluation (valid while x is unchanged).
     pub wall_at: Option<([f64; 3], f64, [f64; 3])>,
-}
-
-#[inline(always)]
-pub(super) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-#[inline(always)]
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-#[inline(always)]
-pub(super) fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
 }
 
 /// Mass of a sphere of radius a, kg.

@@ -25,8 +25,9 @@
 //! pressing the particle on. The tangential spring is left at the value that carries the
 //! friction force, so a return to resolved steps continues without a jolt.
 
+use super::contact::{static_overlap, tangential_stiffness};
 use super::integrate::{dot, drift, faxen, norm, Bodies, Env, Work};
-use super::params::{ContactModel, DemParams};
+use super::params::DemParams;
 use super::state::{Spring, WALL};
 use std::f64::consts::PI;
 
@@ -86,13 +87,7 @@ pub fn steady_glide(p: &DemParams, a: f64, faxen: f64, w: [f64; 3], n: [f64; 3])
         n[0] * e[1] - n[1] * e[0],
     ];
     let om = a * f / rot;
-    let overlap = match p.contact {
-        ContactModel::HertzMindlin => {
-            let k = 4.0 / 3.0 * p.effective_modulus() * a.sqrt();
-            (normal_force / k).powf(2.0 / 3.0)
-        }
-        ContactModel::Linear { kn, .. } => normal_force / kn,
-    };
+    let overlap = static_overlap(p, a, normal_force);
     Some(Glide {
         velocity: [v * e[0], v * e[1], v * e[2]],
         spin: [om * nxe[0], om * nxe[1], om * nxe[2]],
@@ -101,14 +96,6 @@ pub fn steady_glide(p: &DemParams, a: f64, faxen: f64, w: [f64; 3], n: [f64; 3])
         overlap,
         rolling,
     })
-}
-
-/// Tangential stiffness of the wall contact at overlap δ, N/m (Mindlin 8G*√(aδ), or linear).
-fn tangential_stiffness(p: &DemParams, a: f64, overlap: f64) -> f64 {
-    match p.contact {
-        ContactModel::HertzMindlin => 8.0 * p.effective_shear_modulus() * (a * overlap).sqrt(),
-        ContactModel::Linear { kn, kt_over_kn } => kn * kt_over_kn,
-    }
 }
 
 /// The steady state at `x` (fluid velocity sampled there) and the wall there.

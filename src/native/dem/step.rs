@@ -33,6 +33,7 @@ use super::state::{EventKind, ParticleEvent, ParticleSet, ParticleState};
 use super::stepsize;
 use super::walls::WallField;
 use super::FluidVelocity;
+use crate::geom::sub;
 use rayon::prelude::*;
 
 /// What one call of [`Dem::advance`] did.
@@ -86,11 +87,6 @@ const LOCK_PARALLEL_MIN: usize = 512;
 /// A lock group plans its touching clusters for a quasi-static step (cluster_glide.rs) only
 /// when its other members allow a sub-step of at least this many contact steps δt.
 const CLUSTER_MIN_STEPS: f64 = 8.0;
-
-#[inline(always)]
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Mode {
@@ -549,23 +545,13 @@ fn lock_components(items: &[Work], nbrs: &[Vec<u32>], frozen: &[bool]) -> Vec<u3
         slot.insert(w.i as u32, k);
     }
     let mut parent: Vec<usize> = (0..items.len()).collect();
-    fn root(parent: &mut [usize], mut k: usize) -> usize {
-        while parent[k] != k {
-            parent[k] = parent[parent[k]];
-            k = parent[k];
-        }
-        k
-    }
     for (k, w) in items.iter().enumerate() {
         for &j in &nbrs[w.i] {
             if frozen[j as usize] {
                 continue;
             }
             if let Some(&l) = slot.get(&j) {
-                let (a, b) = (root(&mut parent, k), root(&mut parent, l));
-                if a != b {
-                    parent[a.max(b)] = a.min(b);
-                }
+                join(&mut parent, k, l);
             }
         }
     }
@@ -767,13 +753,6 @@ fn touching_clusters(
 ) -> Vec<Vec<usize>> {
     let mut parent: Vec<usize> = (0..items.len()).collect();
     let mut wanted = vec![false; items.len()];
-    fn root(parent: &mut [usize], mut k: usize) -> usize {
-        while parent[k] != k {
-            parent[k] = parent[parent[k]];
-            k = parent[k];
-        }
-        k
-    }
     for (k, w) in items.iter().enumerate() {
         if w.retained.is_some() {
             continue;
@@ -794,10 +773,7 @@ fn touching_clusters(
             }
             wanted[k] = true;
             if let Some(l) = partner {
-                let (r1, r2) = (root(&mut parent, k), root(&mut parent, l));
-                if r1 != r2 {
-                    parent[r1.max(r2)] = r1.min(r2);
-                }
+                join(&mut parent, k, l);
             }
         }
     }
@@ -809,4 +785,21 @@ fn touching_clusters(
         }
     }
     by_root.into_values().collect()
+}
+
+/// Union–find root of `k`, with path halving.
+fn root(parent: &mut [usize], mut k: usize) -> usize {
+    while parent[k] != k {
+        parent[k] = parent[parent[k]];
+        k = parent[k];
+    }
+    k
+}
+
+/// Joins the sets of `k` and `l` under the smaller root (so ids follow first appearance).
+fn join(parent: &mut [usize], k: usize, l: usize) {
+    let (a, b) = (root(parent, k), root(parent, l));
+    if a != b {
+        parent[a.max(b)] = a.min(b);
+    }
 }

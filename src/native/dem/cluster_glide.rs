@@ -451,14 +451,15 @@ fn find_contacts(
         }
         for &j in nbrs[k] {
             let j = j as usize;
-            let pos_j = match members.iter().position(|&m| items[m].i == j) {
+            let member = members.iter().position(|&m| items[m].i == j);
+            let pos_j = match member {
                 Some(l) => items[members[l]].x,
                 None => b.pos[j],
             };
             if norm(sub(w.x, pos_j)) >= a + b.radius[j] {
                 continue;
             }
-            match members.iter().position(|&m| items[m].i == j) {
+            match member {
                 Some(l) => {
                     let known = contacts.iter().any(|c: &Contact| {
                         (c.k == l && c.partner == Partner::Member(k))

@@ -480,7 +480,13 @@ pub(super) fn solo_steps(env: &Env, b: &Bodies, w: &mut Work, nbrs: &[u32], h_to
             } else {
                 // touching a resting particle (and maybe a wall): the pair rule, which is
                 // δt for an impact and several δt for a gentle enduring contact
-                rem.min(super::stepsize::lock_contact_step(env, b, w, nbrs))
+                rem.min(super::stepsize::lock_contact_step(
+                    env,
+                    b,
+                    w,
+                    nbrs,
+                    (phi, nw),
+                ))
             };
             kick_drift(env, b, w, nbrs, a, m, h);
             let touching = force_kick(env, b, w, nbrs, a, m, h);

@@ -632,9 +632,9 @@ impl LockGroup<'_, '_> {
                         let (phi, nw) = env.walls.distance_and_normal(w.x);
                         let glide = rolling::glide_plan(env, &b, w, &nbrs[w.i], phi, nw, h - t);
                         w.gliding = glide.is_some();
-                        step = step.min(
-                            glide.unwrap_or_else(|| stepsize::lock_step(env, &b, w, &nbrs[w.i])),
-                        );
+                        step = step.min(glide.unwrap_or_else(|| {
+                            stepsize::lock_step(env, &b, w, &nbrs[w.i], (phi, nw))
+                        }));
                     }
                     for members in touching {
                         let due = members.iter().all(|&m| items[m].next_cluster_try <= t);
@@ -663,7 +663,9 @@ impl LockGroup<'_, '_> {
                                         w.next_cluster_try =
                                             t + cluster_glide::RETRY_STEPS * env.dt;
                                     }
-                                    step = step.min(stepsize::lock_step(env, &b, w, &nbrs[w.i]));
+                                    let wall = env.walls.distance_and_normal(w.x);
+                                    step =
+                                        step.min(stepsize::lock_step(env, &b, w, &nbrs[w.i], wall));
                                 }
                             }
                         }

@@ -35,9 +35,10 @@ struct Surroundings {
     closing_speed: f64,
 }
 
-fn surroundings(env: &Env, b: &Bodies, w: &Work, nbrs: &[u32]) -> Surroundings {
+/// `wall`: φ and the wall normal at the particle's centre.
+fn surroundings(b: &Bodies, w: &Work, nbrs: &[u32], wall: (f64, [f64; 3])) -> Surroundings {
     let a = b.radius[w.i];
-    let (phi, nw) = env.walls.distance_and_normal(w.x);
+    let (phi, nw) = wall;
     let vn = dot(w.v, nw);
     let mut s = Surroundings {
         deepest: (a - phi).max(0.0),
@@ -80,8 +81,14 @@ fn pair_contact_step(env: &Env, a: f64, w: &Work, s: &Surroundings) -> f64 {
 
 /// Largest safe contact step for a particle touching partners (and maybe the wall): the pair
 /// rule of [`pair_contact_step`].
-pub(super) fn lock_contact_step(env: &Env, b: &Bodies, w: &Work, nbrs: &[u32]) -> f64 {
-    let s = surroundings(env, b, w, nbrs);
+pub(super) fn lock_contact_step(
+    env: &Env,
+    b: &Bodies,
+    w: &Work,
+    nbrs: &[u32],
+    wall: (f64, [f64; 3]),
+) -> f64 {
+    let s = surroundings(b, w, nbrs, wall);
     pair_contact_step(env, b.radius[w.i], w, &s)
 }
 
@@ -90,8 +97,14 @@ pub(super) fn lock_contact_step(env: &Env, b: &Bodies, w: &Work, nbrs: &[u32]) -
 /// partner) at its closing speed (largest relative speed to a partner, or its approach to the
 /// wall, plus a quarter of its own speed), so two particles drifting side by side take long
 /// drag-exact steps and an approach slows geometrically down to the contact step.
-pub(super) fn lock_step(env: &Env, b: &Bodies, w: &Work, nbrs: &[u32]) -> f64 {
-    let s = surroundings(env, b, w, nbrs);
+pub(super) fn lock_step(
+    env: &Env,
+    b: &Bodies,
+    w: &Work,
+    nbrs: &[u32],
+    wall: (f64, [f64; 3]),
+) -> f64 {
+    let s = surroundings(b, w, nbrs, wall);
     let contact = pair_contact_step(env, b.radius[w.i], w, &s);
     if s.gap <= 0.0 {
         return contact;

@@ -23,6 +23,9 @@ pub struct Schedule {
     pub flow_update: f64,
     /// Time to inject one pore volume, s (for reporting in pore volumes).
     pub pore_volume_time: f64,
+    /// The particles' walls are on a grid this many times finer than the image, from the
+    /// smoothed pore space (`WallField::from_mask_refined`); 1: the image grid.
+    pub wall_refine: usize,
 }
 
 /// One row per coupling interval.
@@ -137,8 +140,8 @@ pub fn run_loop_from(
     // them into the walls as well (as this loop did first) counted each such contact twice, and
     // put a released particle, and any particle touching a newly painted one, deep inside voxel
     // walls: the hard cases (cases/hard/clog) saw particles at 3 m/s in a 0.04 m/s flow.
-    let walls =
-        WallField::from_mask_closed(clean, schedule.axis).context("particles: pore walls")?;
+    let walls = WallField::from_mask_refined(clean, schedule.axis, schedule.wall_refine)
+        .context("particles: pore walls")?;
     let mut max_fluid_speed = flow.max_speed();
     let steps = (schedule.duration / schedule.interval).ceil().max(1.0) as usize;
     let first = if state.clogged_at.is_some() {

@@ -13,6 +13,7 @@ pub mod raw;
 pub mod read;
 pub mod resample;
 pub mod segment;
+pub mod smooth;
 pub mod synthetic;
 pub mod synthetic_hard;
 pub mod tiff_stack;

@@ -73,6 +73,13 @@ pub fn validate_particles(
             p.contact_step_fraction
         ));
     }
+    if let Some(r) = p.wall_refine {
+        if !(1..=8).contains(&r) {
+            return Err(format!(
+                "particles.wall_refine: expected a refinement of the image grid from 1 to 8 for the particles' walls, got {r}"
+            ));
+        }
+    }
     if c.darcy_velocity.si <= 0.0 {
         return Err(format!(
             "coupling.darcy_velocity: expected a positive velocity, got '{}'",
@@ -138,6 +145,7 @@ pub fn validate_particles(
         pore_volumes: c.pore_volumes,
         interval: c.interval.as_ref().map(|t| t.si),
         flow_update: c.flow_update,
+        wall_refine: p.wall_refine,
     })
 }
 

@@ -5,7 +5,6 @@ pub mod decimate;
 pub mod deviation;
 pub mod gmsh;
 pub mod marching;
-pub mod smooth;
 pub mod stl;
 pub mod surface;
 pub mod voxel_hex;

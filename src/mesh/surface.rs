@@ -16,9 +16,9 @@ use std::collections::HashMap;
 
 use crate::geom::{cross, dot, sub};
 use crate::geom::{volume, Axis, Dims};
+use crate::image::smooth::gaussian;
 use crate::image::voxel::PoreMask;
 use crate::mesh::marching::{level_set, Field};
-use crate::mesh::smooth::gaussian;
 use crate::mesh::voxel_hex::{flowing_voxels, VoxelMeshError};
 
 /// The level of the (smoothed) pore indicator that is the interface.

@@ -15,10 +15,10 @@ use crate::coupling::native::{NativeFlow, NativeParticles};
 use crate::coupling::openfoam::{FoamSolveRecord, OpenfoamFlow};
 use crate::coupling::run::{run_loop_from, AtBoundary, IntervalRecord, LoopState, Schedule};
 use crate::coupling::{FlowSolver, ParticleSolver, ParticleWork};
-use crate::geom::Axis;
+use crate::geom::{volume, Axis};
 use crate::image::voxel::PoreMask;
 use crate::liggghts::{ExchangeStats, LiggghtsParticles, LiggghtsSetup};
-use crate::native::dem::{EventKind, Mechanism, ParticleEvent};
+use crate::native::dem::{wall_refinement, EventKind, Mechanism, ParticleEvent};
 use crate::post::records::FateRecord;
 use crate::post::sample::SampleInfo;
 use crate::progress::Stage;
@@ -33,6 +33,8 @@ pub struct WorkReport {
     #[serde(flatten)]
     pub work: ParticleWork,
     pub particle_steps_per_s_per_thread: f64,
+    /// The particles' walls were on a grid this many times finer than the image.
+    pub wall_refine: usize,
 }
 
 /// Everything the particle stage hands back to the run.
@@ -117,6 +119,10 @@ pub fn run_particles(
         duration,
         flow_update: particles.flow_update,
         pore_volume_time,
+        wall_refine: particles.wall_refine.unwrap_or_else(|| {
+            let (d_min, _) = particles.dem.diameter.range();
+            wall_refinement(fluid.voxel_size, 0.5 * d_min, volume(fluid.dims))
+        }),
     };
     let mut native: Option<NativeParticles> = None;
     let mut external: Option<LiggghtsParticles> = None;
@@ -228,6 +234,7 @@ pub fn run_particles(
     let work = WorkReport {
         work: run.particle_work,
         particle_steps_per_s_per_thread: run.particle_work.steps_per_s_per_thread(),
+        wall_refine: schedule.wall_refine,
     };
     Ok(ParticleOutcome {
         clean_flow,

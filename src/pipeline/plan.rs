@@ -49,6 +49,8 @@ pub struct ParticlePlan {
     pub interval: Option<f64>,
     /// Retained volume / pore volume between flow re-solves.
     pub flow_update: f64,
+    /// Refinement of the particles' wall grid (None: `native::dem::wall_refinement`'s rule).
+    pub wall_refine: Option<usize>,
 }
 
 pub use crate::liggghts::deck::WallMesh;

@@ -1,14 +1,47 @@
 //! Pore walls as the signed distance to the solid phase, interpolated trilinearly (smooth walls).
 //!
+//! **Resolution.** On the image's own grid the walls are the voxel staircase: ledges one voxel
+//! high, and wall normals that jump by tens of degrees from voxel to voxel (against the true
+//! grains of the quickstart pack: about 23° mean normal error at contact distance). A particle whose
+//! radius is near the voxel size rests against such a ledge where a real grain would let it
+//! roll on, and is counted as deposited. [`WallField::from_mask_refined`] builds the walls on a
+//! grid `refine` times finer from the smoothed pore space (`image::smooth::smoothed_refinement`,
+//! σ = [`WALL_SMOOTHING_VOXELS`]); [`wall_refinement`] picks `refine` so the remaining ledges
+//! are at most a quarter of the smallest particle radius. Measured on the quickstart (1 PV, 10 µm
+//! particles in 5 µm voxels): retained 46 (27 by deposition) on the image grid; with the exact
+//! grain surface sampled 1×/2×/4× finer 38/20/11 (deposition 21/7/3); LIGGGHTS on a smooth mesh
+//! 10 (0). See BENCHMARKS.md.
+//!
 //! φ(x) > 0 in the pore, < 0 in the solid, in m, stored at voxel centres. The pore/solid interface
 //! lies at the voxel faces: a pore voxel centre next to a solid one has φ = +h/2, the solid one
 //! −h/2. The wall normal is ∇φ/|∇φ| of the interpolant (points into the pore); the overlap of a
 //! sphere of radius a with the wall is a − φ(centre).
 
 use super::error::DemError;
-use crate::geom::{linear, Axis, Dims};
+use crate::geom::{linear, volume, Axis, Dims};
 use crate::image::distance::{signed_solid_distance, Outside};
+use crate::image::smooth::smoothed_refinement;
 use crate::image::voxel::PoreMask;
+
+/// Gaussian smoothing of the pore indicator before refinement, in image voxels: the σ the pore
+/// surface for gmsh uses (`mesh::surface`), enough to remove the staircase of a binary image.
+pub const WALL_SMOOTHING_VOXELS: f64 = 1.0;
+
+/// Largest refined wall grid [`wall_refinement`] picks, in fine voxels (φ is 4 bytes each):
+/// 2²⁷, 512 MiB.
+pub const MAX_WALL_VOXELS: usize = 1 << 27;
+
+/// The refinement of the wall grid for particles of smallest radius `a_min` (m) in an image of
+/// `voxels` voxels of edge `voxel_size` (m): the smallest r with voxel_size / r ≤ a_min / 4 (the
+/// steps left are a quarter radius high), at most 4, and lower while voxels · r³ exceeds
+/// [`MAX_WALL_VOXELS`]. 1 (the image grid) when the particles are four voxels across or more.
+pub fn wall_refinement(voxel_size: f64, a_min: f64, voxels: usize) -> usize {
+    let want = (4.0 * voxel_size / a_min).ceil().clamp(1.0, 4.0) as usize;
+    (1..=want)
+        .rev()
+        .find(|r| voxels.saturating_mul(r * r * r) <= MAX_WALL_VOXELS)
+        .unwrap_or(1)
+}
 
 /// Signed distance field of the solid phase on the voxel grid of a pore mask.
 #[derive(Clone, Debug)]
@@ -33,6 +66,28 @@ impl WallField {
         let mut closed = [true; 3];
         closed[open_axis.index()] = false;
         Self::build(mask, closed)
+    }
+
+    /// As [`WallField::from_mask_closed`], on a grid `refine` times finer per axis built from the
+    /// smoothed pore space (module doc); `refine = 1` is `from_mask_closed` itself, unsmoothed.
+    pub fn from_mask_refined(
+        mask: &PoreMask,
+        open_axis: Axis,
+        refine: usize,
+    ) -> Result<WallField, DemError> {
+        if refine <= 1 {
+            return Self::from_mask_closed(mask, open_axis);
+        }
+        let fine = smoothed_refinement(mask, refine, WALL_SMOOTHING_VOXELS);
+        if !fine.pore.iter().any(|&p| p) {
+            return Err(DemError::BadMask(format!(
+                "no pore is left after smoothing the walls (sigma {WALL_SMOOTHING_VOXELS} voxel)"
+            )));
+        }
+        debug_assert_eq!(volume(fine.dims), volume(mask.dims) * refine.pow(3));
+        let mut closed = [true; 3];
+        closed[open_axis.index()] = false;
+        Self::build(&fine, closed)
     }
 
     /// φ from the project's exact EDT (`image::distance::signed_solid_distance`), in m. A

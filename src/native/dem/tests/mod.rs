@@ -5,6 +5,7 @@ mod geometry;
 mod hard;
 mod physics;
 mod rolling;
+mod walls;
 
 use super::*;
 use crate::image::voxel::PoreMask;

@@ -1,0 +1,184 @@
+//! Gaussian smoothing of a voxel field, separable, with mirror images across the box faces; and
+//! the smoothed refinement of a pore mask (the pore space on a finer grid without the voxel
+//! staircase), which the native DEM's walls use.
+//!
+//! The kernel is g(n) ∝ exp(−n² / (2σ²)) for |n| ≤ ⌈3σ⌉ voxels, normalised to sum 1, applied
+//! along x, then y, then z. Outside the box the field is its mirror image about the face
+//! (sample −1 is sample 0, −2 is 1, ...), so the smoothed field is symmetric across every box
+//! face and its level sets meet the faces at right angles.
+
+use rayon::prelude::*;
+
+use super::voxel::PoreMask;
+use crate::geom::{linear, volume, Dims};
+
+/// Index `i` (possibly outside 0..n) folded back into the box by mirroring about the faces.
+fn mirror(mut i: isize, n: usize) -> usize {
+    let n = n as isize;
+    loop {
+        if i < 0 {
+            i = -i - 1;
+        } else if i >= n {
+            i = 2 * n - i - 1;
+        } else {
+            return i as usize;
+        }
+    }
+}
+
+/// Normalised kernel weights g(0..=r), r = ⌈3σ⌉.
+fn kernel(sigma: f64) -> Vec<f64> {
+    let r = (3.0 * sigma).ceil() as usize;
+    let w: Vec<f64> = (0..=r)
+        .map(|n| (-((n * n) as f64) / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let total = w[0] + 2.0 * w[1..].iter().sum::<f64>();
+    w.into_iter().map(|x| x / total).collect()
+}
+
+/// `values` (x fastest, `dims`) smoothed with a Gaussian of standard deviation `sigma` voxels.
+/// `sigma <= 0` returns the field unchanged.
+pub fn gaussian(values: &[f64], dims: [usize; 3], sigma: f64) -> Vec<f64> {
+    if sigma <= 0.0 {
+        return values.to_vec();
+    }
+    let g = kernel(sigma);
+    let r = g.len() as isize - 1;
+    let stride = [1, dims[0], dims[0] * dims[1]];
+    let mut cur = values.to_vec();
+    let mut next = vec![0.0; cur.len()];
+    for axis in 0..3 {
+        let n = dims[axis];
+        let s = stride[axis];
+        for (idx, out) in next.iter_mut().enumerate() {
+            let i = (idx / s) % n;
+            let row = idx - i * s;
+            let mut acc = 0.0;
+            for m in -r..=r {
+                let at = mirror(i as isize + m, n);
+                acc += g[m.unsigned_abs()] * cur[row + at * s];
+            }
+            *out = acc;
+        }
+        std::mem::swap(&mut cur, &mut next);
+    }
+    cur
+}
+
+/// The pore space of `mask` on a grid `refine` times finer per axis, with the voxel staircase
+/// smoothed away: the pore indicator (1 in pore, 0 in solid) is smoothed with a Gaussian of
+/// `sigma` image voxels ([`gaussian`], mirrored at the box faces, so a face stays a flat cut),
+/// interpolated trilinearly to the fine voxel centres, and a fine voxel is pore where the result
+/// exceeds 1/2 (the interface of the binary image: a flat face between pore and solid stays where
+/// it was). Voxel size divided by `refine`. `refine = 1` and `sigma = 0` give `mask` back.
+///
+/// Why: particles of a radius near the voxel size rest against the steps of a voxelised surface
+/// (ledges one voxel high) that a real grain does not have; see `native::dem::walls`.
+pub fn smoothed_refinement(mask: &PoreMask, refine: usize, sigma: f64) -> PoreMask {
+    let r = refine.max(1);
+    let d = mask.dims;
+    let indicator: Vec<f64> = mask.pore.iter().map(|&p| f64::from(u8::from(p))).collect();
+    let smooth = gaussian(&indicator, d, sigma);
+    let fine: Dims = [d[0] * r, d[1] * r, d[2] * r];
+    // Per axis: for fine index i, the coarse cell i0 (between centres i0, i0 + 1) and weight.
+    let weights: Vec<Vec<(usize, f64)>> = (0..3)
+        .map(|a| {
+            (0..fine[a])
+                .map(|i| {
+                    let g = ((i as f64 + 0.5) / r as f64 - 0.5).clamp(0.0, (d[a] - 1) as f64);
+                    let i0 = (g.floor() as usize).min(d[a].saturating_sub(2));
+                    (i0, if d[a] < 2 { 0.0 } else { g - i0 as f64 })
+                })
+                .collect()
+        })
+        .collect();
+    let step = |a: usize| usize::from(d[a] > 1);
+    let mut pore = vec![false; volume(fine)];
+    pore.par_chunks_mut(fine[0] * fine[1])
+        .enumerate()
+        .for_each(|(k, slab)| {
+            let (k0, fz) = weights[2][k];
+            for j in 0..fine[1] {
+                let (j0, fy) = weights[1][j];
+                for i in 0..fine[0] {
+                    let (i0, fx) = weights[0][i];
+                    let at = |di: usize, dj: usize, dk: usize| {
+                        smooth[linear(d, i0 + di * step(0), j0 + dj * step(1), k0 + dk * step(2))]
+                    };
+                    let x0 = at(0, 0, 0) + (at(1, 0, 0) - at(0, 0, 0)) * fx;
+                    let x1 = at(0, 1, 0) + (at(1, 1, 0) - at(0, 1, 0)) * fx;
+                    let x2 = at(0, 0, 1) + (at(1, 0, 1) - at(0, 0, 1)) * fx;
+                    let x3 = at(0, 1, 1) + (at(1, 1, 1) - at(0, 1, 1)) * fx;
+                    let y0 = x0 + (x1 - x0) * fy;
+                    let y1 = x2 + (x3 - x2) * fy;
+                    slab[i + fine[0] * j] = y0 + (y1 - y0) * fz > 0.5;
+                }
+            }
+        });
+    PoreMask::new(fine, mask.voxel_size / r as f64, pore)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mirror_folds_about_the_faces() {
+        assert_eq!(
+            (-3..8).map(|i| mirror(i, 4)).collect::<Vec<_>>(),
+            vec![2, 1, 0, 0, 1, 2, 3, 3, 2, 1, 0]
+        );
+    }
+
+    #[test]
+    fn smoothing_keeps_constants_and_the_total_of_a_mirrored_field() {
+        let dims = [5, 4, 3];
+        let ones = vec![1.0; 60];
+        for v in gaussian(&ones, dims, 1.3) {
+            assert!((v - 1.0).abs() < 1e-12);
+        }
+        // A point in the middle of a big box spreads with variance σ² along each axis.
+        let dims = [21, 21, 21];
+        let mut v = vec![0.0; 21 * 21 * 21];
+        let c = 10 + 21 * (10 + 21 * 10);
+        v[c] = 1.0;
+        let s = gaussian(&v, dims, 1.0);
+        let total: f64 = s.iter().sum();
+        assert!((total - 1.0).abs() < 1e-12);
+        let var_x: f64 = s
+            .iter()
+            .enumerate()
+            .map(|(n, w)| w * ((n % 21) as f64 - 10.0).powi(2))
+            .sum();
+        // Truncation at 3σ loses 0.3 % of the weight, mostly from the tails.
+        assert!((var_x - 1.0).abs() < 0.03, "{var_x}");
+    }
+}
+
+#[cfg(test)]
+mod refinement_tests {
+    use super::*;
+
+    #[test]
+    fn a_flat_interface_stays_where_it_was_and_keeps_its_pore_fraction() {
+        // Solid below z = 5 voxels of a 6 x 5 x 12 box: refined 3x the interface is at z = 15
+        // fine voxels, exactly, for any smoothing (a plane is a fixed point of the Gaussian).
+        let d = [6, 5, 12];
+        let pore: Vec<bool> = (0..volume(d)).map(|n| n / 30 >= 5).collect();
+        let mask = PoreMask::new(d, 2e-6, pore);
+        for sigma in [0.0, 1.0, 1.5] {
+            let fine = smoothed_refinement(&mask, 3, sigma);
+            assert_eq!(fine.dims, [18, 15, 36]);
+            assert!((fine.voxel_size - 2e-6 / 3.0).abs() < 1e-21);
+            for n in 0..fine.pore.len() {
+                assert_eq!(
+                    fine.pore[n],
+                    n / (18 * 15) >= 15,
+                    "sigma {sigma}, voxel {n}"
+                );
+            }
+        }
+        let same = smoothed_refinement(&mask, 1, 0.0);
+        assert_eq!(same.pore, mask.pore);
+    }
+}

@@ -1,0 +1,80 @@
+//! The particles' walls against the true surface of voxelised grains, and the refinement rule.
+
+use super::*;
+use crate::geom::Axis;
+use crate::image::synthetic::{boolean_spheres, RadiusDistribution, SpherePack};
+use rand::{Rng, SeedableRng};
+
+/// Signed distance (voxel units) to the union of the periodic grains of `pack`, and its normal.
+fn true_wall(pack: &SpherePack, x: [f64; 3]) -> (f64, [f64; 3]) {
+    let n = pack.mask.dims.map(|d| d as f64);
+    let mut best = (f64::INFINITY, [0.0; 3]);
+    for s in &pack.spheres {
+        let mut d = [0.0; 3];
+        for a in 0..3 {
+            d[a] = x[a] - s.centre[a];
+            d[a] -= n[a] * (d[a] / n[a]).round();
+        }
+        let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        if r - s.radius < best.0 {
+            best = (r - s.radius, d.map(|c| c / r));
+        }
+    }
+    best
+}
+
+/// Mean |error| of φ (voxels) and mean normal error (degrees) of `walls` at points where a
+/// particle of radius one voxel touches a true grain, away from the box faces.
+fn errors(walls: &WallField, pack: &SpherePack, h: f64) -> (f64, f64) {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let n = pack.mask.dims[0] as f64;
+    let (mut phi_err, mut angle, mut count) = (0.0, 0.0, 0);
+    while count < 4000 {
+        let x = [0; 3].map(|_| rng.gen_range(3.0..n - 3.0));
+        let (d, normal) = true_wall(pack, x);
+        if (d - 1.0).abs() > 0.05 {
+            continue;
+        }
+        let (phi, nw) = walls.distance_and_normal(x.map(|c| c * h));
+        phi_err += (phi / h - d).abs();
+        let c = nw[0] * normal[0] + nw[1] * normal[1] + nw[2] * normal[2];
+        angle += c.clamp(-1.0, 1.0).acos().to_degrees();
+        count += 1;
+    }
+    (phi_err / count as f64, angle / count as f64)
+}
+
+#[test]
+fn refined_smoothed_walls_follow_voxelised_grains_more_closely() {
+    // Boolean grains of radius 6 voxels (the quickstart's), 32³ voxels of 5 µm.
+    let h = 5e-6;
+    let pack = boolean_spheres([32; 3], h, 0.35, RadiusDistribution::Constant(6.0), 3).unwrap();
+    let raw = WallField::from_mask_closed(&pack.mask, Axis::X).unwrap();
+    let fine = WallField::from_mask_refined(&pack.mask, Axis::X, 4).unwrap();
+    assert_eq!(fine.dims, [128; 3]);
+    assert!((fine.voxel_size - h / 4.0).abs() < 1e-20);
+    let (raw_phi, raw_angle) = errors(&raw, &pack, h);
+    let (fine_phi, fine_angle) = errors(&fine, &pack, h);
+    eprintln!("image grid: |phi error| {raw_phi:.3} voxel, normal {raw_angle:.1} deg; refined 4x smoothed: {fine_phi:.3} voxel, {fine_angle:.1} deg");
+    // measured: 0.158 → 0.128 voxel, 24.3° → 15.6°
+    assert!(fine_angle < 0.7 * raw_angle, "{fine_angle} vs {raw_angle}");
+    assert!(fine_phi < raw_phi, "{fine_phi} vs {raw_phi}");
+}
+
+#[test]
+fn wall_refinement_leaves_steps_of_a_quarter_radius_within_the_memory_cap() {
+    let h = 5e-6;
+    assert_eq!(wall_refinement(h, 5e-6, 64 * 64 * 64), 4);
+    assert_eq!(wall_refinement(h, 10e-6, 64 * 64 * 64), 2);
+    assert_eq!(wall_refinement(h, 7e-6, 64 * 64 * 64), 3);
+    assert_eq!(wall_refinement(h, 20e-6, 64 * 64 * 64), 1);
+    assert_eq!(wall_refinement(h, 1e-6, 64 * 64 * 64), 4);
+    // 200³ voxels: 4³ and 3³ times that exceed 2²⁷ fine voxels, 2³ does not; 400³: only 1.
+    assert_eq!(wall_refinement(h, 5e-6, 200 * 200 * 200), 2);
+    assert_eq!(wall_refinement(h, 5e-6, 400 * 400 * 400), 1);
+    // refine 1 is the image grid itself
+    let pack = boolean_spheres([16; 3], h, 0.35, RadiusDistribution::Constant(4.0), 1).unwrap();
+    let a = WallField::from_mask_closed(&pack.mask, Axis::Y).unwrap();
+    let b = WallField::from_mask_refined(&pack.mask, Axis::Y, 1).unwrap();
+    assert_eq!(a.phi, b.phi);
+}

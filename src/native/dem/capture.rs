@@ -5,16 +5,19 @@
 //! `speed_floor`). It is then frozen (no integration) but stays an obstacle.
 //!
 //! Mechanism, decided once at capture from the contacts at that moment:
-//! - wall contacts are found by probing the sphere surface: x + a·d̂ for 48 near-uniform
-//!   directions d̂; a probe touches when φ < `probe_tol`·a, and contributes the wall normal ∇φ/|∇φ|
-//!   there (pointing into the pore, i.e. the direction the wall pushes);
+//! - wall contacts are found by probing the sphere surface: x + a·d̂ for 256 near-uniform
+//!   directions d̂ (13° apart, so a point contact on a smooth grain, whose gap grows as a θ²/2
+//!   away from it, is within `probe_tol`·a of a probe; 48 missed most contacts on refined walls);
+//!   a probe touches when φ < `probe_tol`·a, and contributes the wall normal ∇φ/|∇φ| there
+//!   (pointing into the pore, i.e. the direction the wall pushes);
 //! - particle contacts are overlaps (gap < `probe_tol`·a) with partners that are retained or
 //!   slow, each contributing the normal from the partner to the particle;
 //! - **Straining**: the particle is held at a constriction narrower than itself: either two wall
 //!   normals are opposed (n1·n2 < `opposed_cos`, default −0.5: touching walls on opposing sides),
 //!   or the downstream clearance is below its radius: the largest φ over a disk of radius 1.5 a
-//!   perpendicular to the local flow, one radius ahead of the centre, is < a (the passage ahead
-//!   cannot take it; robust against voxel steps that hide part of a contact ring);
+//!   perpendicular to the local flow is < a on one of the disks ½, 1, 1½ and 2 radii ahead of
+//!   the centre (the passage ahead cannot take it; robust against voxel steps that hide part of
+//!   a contact ring, and against a particle stopped at the mouth of a throat);
 //! - **Bridging**: not strained, at least one particle contact, and two opposed normals among all
 //!   its contacts (walls and particles): a member of an arch of particles across a throat, each
 //!   smaller than the throat (else the wall pair alone would have classified it as straining);
@@ -35,27 +38,35 @@ use super::walls::WallField;
 use super::FluidVelocity;
 use std::sync::OnceLock;
 
-/// 48 near-uniform unit directions (Fibonacci sphere).
+/// `n` near-uniform unit directions (Fibonacci sphere).
+fn fibonacci_directions(n: usize) -> Vec<[f64; 3]> {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    (0..n)
+        .map(|k| {
+            let z = 1.0 - (2.0 * k as f64 + 1.0) / n as f64;
+            let r = (1.0 - z * z).sqrt();
+            let t = golden * k as f64;
+            [r * t.cos(), r * t.sin(), z]
+        })
+        .collect()
+}
+
+/// 48 near-uniform unit directions: the approach-flow shell.
 pub fn probe_directions() -> &'static [[f64; 3]] {
     static DIRS: OnceLock<Vec<[f64; 3]>> = OnceLock::new();
-    DIRS.get_or_init(|| {
-        let n = 48;
-        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-        (0..n)
-            .map(|k| {
-                let z = 1.0 - (2.0 * k as f64 + 1.0) / n as f64;
-                let r = (1.0 - z * z).sqrt();
-                let t = golden * k as f64;
-                [r * t.cos(), r * t.sin(), z]
-            })
-            .collect()
-    })
+    DIRS.get_or_init(|| fibonacci_directions(48))
+}
+
+/// 256 near-uniform unit directions: the wall-contact probes (module doc).
+pub fn contact_directions() -> &'static [[f64; 3]] {
+    static DIRS: OnceLock<Vec<[f64; 3]>> = OnceLock::new();
+    DIRS.get_or_init(|| fibonacci_directions(256))
 }
 
 /// Wall normals at the probe points of a sphere (centre `x`, radius `a`) that touch the wall.
 pub fn wall_contact_normals(walls: &WallField, x: [f64; 3], a: f64, tol: f64) -> Vec<[f64; 3]> {
     let mut out = Vec::new();
-    for d in probe_directions() {
+    for d in contact_directions() {
         let p = [x[0] + a * d[0], x[1] + a * d[1], x[2] + a * d[2]];
         let (phi, n) = walls.distance_and_normal(p);
         if phi < tol * a && n != [0.0; 3] {
@@ -72,8 +83,9 @@ fn has_opposed(a: &[[f64; 3]], b: &[[f64; 3]], cos: f64) -> bool {
     })
 }
 
-/// Largest φ over a disk of radius 1.5 a, perpendicular to `dir`, centred one radius ahead of
-/// `x` (9 radii × 16 angles + centre), m. `dir` need not be normalised; zero gives +∞.
+/// The narrowest passage ahead: over disks of radius 1.5 a perpendicular to `dir`, centred ½,
+/// 1, 1½ and 2 radii ahead of `x` (9 radii × 16 angles + centre each), the smallest of their
+/// largest φ, m. `dir` need not be normalised; zero gives +∞.
 pub fn downstream_clearance(walls: &WallField, x: [f64; 3], a: f64, dir: [f64; 3]) -> f64 {
     let n = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
     if n == 0.0 {
@@ -98,22 +110,30 @@ pub fn downstream_clearance(walls: &WallField, x: [f64; 3], a: f64, dir: [f64; 3
         d[2] * e1[0] - d[0] * e1[2],
         d[0] * e1[1] - d[1] * e1[0],
     ];
-    let c = [x[0] + a * d[0], x[1] + a * d[1], x[2] + a * d[2]];
-    let mut best = walls.distance_and_normal(c).0;
-    for ri in 1..=9 {
-        let r = 1.5 * a * ri as f64 / 9.0;
-        for k in 0..16 {
-            let th = std::f64::consts::PI * k as f64 / 8.0;
-            let (s, co) = th.sin_cos();
-            let p = [
-                c[0] + r * (co * e1[0] + s * e2[0]),
-                c[1] + r * (co * e1[1] + s * e2[1]),
-                c[2] + r * (co * e1[2] + s * e2[2]),
-            ];
-            best = best.max(walls.distance_and_normal(p).0);
+    let mut narrowest = f64::INFINITY;
+    for ahead in [0.5, 1.0, 1.5, 2.0] {
+        let c = [
+            x[0] + ahead * a * d[0],
+            x[1] + ahead * a * d[1],
+            x[2] + ahead * a * d[2],
+        ];
+        let mut widest = walls.distance_and_normal(c).0;
+        for ri in 1..=9 {
+            let r = 1.5 * a * ri as f64 / 9.0;
+            for k in 0..16 {
+                let th = std::f64::consts::PI * k as f64 / 8.0;
+                let (s, co) = th.sin_cos();
+                let p = [
+                    c[0] + r * (co * e1[0] + s * e2[0]),
+                    c[1] + r * (co * e1[1] + s * e2[1]),
+                    c[2] + r * (co * e1[2] + s * e2[2]),
+                ];
+                widest = widest.max(walls.distance_and_normal(p).0);
+            }
         }
+        narrowest = narrowest.min(widest);
     }
-    best
+    narrowest
 }
 
 /// Mechanism from the wall normals, the particle-contact normals and whether the passage ahead

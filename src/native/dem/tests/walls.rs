@@ -78,3 +78,56 @@ fn wall_refinement_leaves_steps_of_a_quarter_radius_within_the_memory_cap() {
     let b = WallField::from_mask_refined(&pack.mask, Axis::Y, 1).unwrap();
     assert_eq!(a.phi, b.phi);
 }
+
+#[test]
+fn a_particle_touching_a_smooth_grain_is_seen_touching_it_in_every_direction() {
+    // One grain of radius 8 voxels, walls refined 4× and smoothed; a particle of radius one
+    // voxel put where φ = a (bisection along a ray from the grain's centre) is found touching
+    // the wall by the contact probes, with the contact normal along the ray. 48 probes (the
+    // approach-flow shell) missed such point contacts on a smooth grain.
+    let h = 2e-6;
+    let d = [24; 3];
+    let c = [12.0, 12.0, 12.0];
+    let pore: Vec<bool> = (0..24 * 24 * 24)
+        .map(|n| {
+            let p = [n % 24, (n / 24) % 24, n / 576].map(|v| v as f64 + 0.5);
+            (0..3).map(|a| (p[a] - c[a]).powi(2)).sum::<f64>() > 64.0
+        })
+        .collect();
+    let mask = PoreMask::new(d, h, pore);
+    let walls = WallField::from_mask_refined(&mask, Axis::X, 4).unwrap();
+    let a = h;
+    let mut missed_by_48 = 0;
+    for dir in crate::native::dem::probe_directions().iter().step_by(3) {
+        let at = |s: f64| [0, 1, 2].map(|k| (c[k] + s * dir[k]) * h);
+        let (mut lo, mut hi) = (8.0, 11.0);
+        for _ in 0..50 {
+            let mid = 0.5 * (lo + hi);
+            if walls.distance_and_normal(at(mid)).0 < a {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let x = at(hi);
+        let normals = wall_contact_normals(&walls, x, a, 0.1);
+        assert!(!normals.is_empty(), "no contact found along {dir:?}");
+        let mean = normals
+            .iter()
+            .fold([0.0; 3], |m, n| [m[0] + n[0], m[1] + n[1], m[2] + n[2]]);
+        let l = (mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2]).sqrt();
+        let cos = (mean[0] * dir[0] + mean[1] * dir[1] + mean[2] * dir[2]) / l;
+        // the smoothed voxel sphere is not quite round: normals within 25°
+        assert!(cos > 0.9, "contact normal {cos} off the ray {dir:?}");
+        let coarse = crate::native::dem::probe_directions().iter().any(|p| {
+            let q = [0, 1, 2].map(|k| x[k] + a * p[k]);
+            walls.distance_and_normal(q).0 < 0.1 * a
+        });
+        missed_by_48 += usize::from(!coarse);
+    }
+    eprintln!("48 probes missed {missed_by_48} of 16 contacts");
+    assert!(
+        missed_by_48 > 0,
+        "the 48-probe shell found every contact: the test shows nothing"
+    );
+}

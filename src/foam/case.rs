@@ -8,6 +8,7 @@ use crate::foam::dict;
 use crate::foam::template::{render, TemplateError, Vars, CASE_TEMPLATES};
 use crate::foam::tet_case::{self, MeshRoute, TetCaseError};
 use crate::geom::{Axis, Dims};
+use crate::image::resample::upsample_mask;
 use crate::image::voxel::PoreMask;
 use crate::mesh::surface::SurfaceCheck;
 use crate::mesh::voxel_hex::{self, SideCondition, VoxelMeshError};
@@ -81,6 +82,9 @@ pub struct CaseSpec {
     pub wm_project_dir: PathBuf,
     /// Voxel hex mesh (default) or gmsh tetrahedra.
     pub mesh: MeshRoute,
+    /// Voxel route: hex cells per voxel edge (default 1). The mask given to [`write_case`] is
+    /// split into refine³ cells per voxel: the same staircase geometry on a finer mesh.
+    pub refine: usize,
 }
 
 impl Default for CaseSpec {
@@ -98,6 +102,7 @@ impl Default for CaseSpec {
             decompose: DecomposeMethod::Simple,
             wm_project_dir: PathBuf::from(DEBIAN_WM_PROJECT_DIR),
             mesh: MeshRoute::Voxel,
+            refine: 1,
         }
     }
 }
@@ -139,14 +144,15 @@ pub enum CaseError {
 #[derive(Clone, Debug)]
 pub struct FoamCase {
     pub dir: PathBuf,
+    /// Cells of the mesh box per axis: the image's dims × spec.refine.
     pub dims: Dims,
-    /// m
+    /// Edge of a hex cell (the voxel size / spec.refine), m.
     pub voxel_size: f64,
     pub spec: CaseSpec,
-    /// Voxel (linear index) of each cell of the final mesh, in cell order (voxel route; empty
-    /// for gmsh, whose cells are found from their centres after meshing).
+    /// Voxel (linear index on the `dims` grid) of each cell of the final mesh, in cell order
+    /// (voxel route; empty for gmsh, whose cells are found from their centres after meshing).
     pub cells: Vec<usize>,
-    /// Fluid voxels that carry flow (both routes mesh these).
+    /// Fluid voxels of the `dims` grid that carry flow (both routes mesh these).
     pub fluid_voxels: usize,
     /// The pore surface handed to gmsh (gmsh route only).
     pub surface: Option<SurfaceCheck>,
@@ -167,9 +173,21 @@ impl FoamCase {
 }
 
 /// Write the case for `mask` into `dir` (created; existing files are overwritten).
+///
+/// With `spec.refine` r > 1 every voxel of `mask` becomes r³ hex cells of edge voxel/r (voxel
+/// route only): the returned case's `dims`, `voxel_size` and `cells` are those of that finer
+/// grid, and the velocity read back lives on it.
 pub fn write_case(dir: &Path, mask: &PoreMask, spec: &CaseSpec) -> Result<FoamCase, CaseError> {
     check_case_path(dir)?;
     validate(mask, spec)?;
+    let image = mask;
+    let fine;
+    let mask = if spec.refine > 1 {
+        fine = upsample_mask(mask, spec.refine);
+        &fine
+    } else {
+        mask
+    };
     let keep = voxel_hex::flowing_voxels(mask, spec.axis)?;
     let fluid_cells = voxel_hex::cell_order(&keep);
     let fluid_voxels = fluid_cells.len();
@@ -178,11 +196,11 @@ pub fn write_case(dir: &Path, mask: &PoreMask, spec: &CaseSpec) -> Result<FoamCa
         MeshRoute::Gmsh(t) => Some(tet_case::tet_inputs(mask, spec.axis, t)?),
     };
 
-    let mut vars = case_vars(mask, spec, fluid_voxels);
+    let mut vars = case_vars(mask, image, spec, fluid_voxels);
     vars.set(
         "mesh_steps",
         match &tet {
-            None => tet_case::voxel_mesh_steps(),
+            None => tet_case::voxel_mesh_steps(spec.refine),
             Some(t) => tet_case::tet_mesh_steps(spec.sides, t.has_sides, t.geo_keep.is_some()),
         },
     );
@@ -200,11 +218,11 @@ pub fn write_case(dir: &Path, mask: &PoreMask, spec: &CaseSpec) -> Result<FoamCa
         None => {
             write(
                 &dir.join("system/blockMeshDict"),
-                &voxel_hex::block_mesh_dict(mask, spec.axis, spec.sides),
+                &voxel_hex::block_mesh_dict(mask, spec.axis, spec.sides, spec.refine),
             )?;
             write(
                 &dir.join("constant/fluidCells"),
-                &voxel_hex::fluid_cell_set(&fluid_cells, mask.dims),
+                &voxel_hex::fluid_cell_set(&fluid_cells, mask.dims, spec.refine),
             )?;
             fluid_cells
         }
@@ -261,23 +279,42 @@ fn validate(mask: &PoreMask, spec: &CaseSpec) -> Result<(), CaseError> {
     if spec.processes == 0 || spec.max_iterations == 0 || spec.stagnation.window == 0 {
         return bad("processes, max_iterations and the stagnation window must be at least 1");
     }
+    if spec.refine == 0 {
+        return bad("the refinement (cells per voxel edge) must be at least 1");
+    }
+    if spec.refine > 1 && !matches!(spec.mesh, MeshRoute::Voxel) {
+        return bad("the refinement (cells per voxel edge) applies to the voxel mesh only; the gmsh route meshes the pore surface with its own cells");
+    }
     Ok(())
 }
 
-fn case_vars(mask: &PoreMask, spec: &CaseSpec, n_cells: usize) -> Vars {
-    let [nx, ny, nz] = mask.dims;
+/// `mask` is the grid of the mesh (`image` split by `spec.refine`).
+fn case_vars(mask: &PoreMask, image: &PoreMask, spec: &CaseSpec, n_cells: usize) -> Vars {
+    let [nx, ny, nz] = image.dims;
+    let r = spec.refine;
+    let grid = if r > 1 {
+        format!(
+            "voxel {} m, each voxel split into {r} x {r} x {r} hex cells of {} m (flow.refine: {r}), {n_cells} fluid cells",
+            dict::num(image.voxel_size),
+            dict::num(mask.voxel_size)
+        )
+    } else {
+        format!(
+            "voxel {} m, {n_cells} fluid voxels",
+            dict::num(mask.voxel_size)
+        )
+    };
     let mut v = Vars::new();
     v.set(
         "case_title",
         format!(
             "poretrap {} flow case: Stokes flow along {} through the pore space of a {nx} x {ny} x {nz} image \
-             (voxel {} m, {n_cells} fluid voxels, {} sides), dP = {} Pa.",
+             ({grid}, {} sides), dP = {} Pa.",
             match spec.mesh {
                 MeshRoute::Voxel => "voxel",
                 MeshRoute::Gmsh(_) => "gmsh (tetrahedral)",
             },
             spec.axis,
-            dict::num(mask.voxel_size),
             spec.sides.patch_type(),
             dict::num(spec.pressure_drop)
         ),

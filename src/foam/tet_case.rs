@@ -127,9 +127,18 @@ pub fn tet_inputs(mask: &PoreMask, axis: Axis, tet: &TetMesh) -> Result<TetInput
 }
 
 /// Allrun steps 1–2 of the voxel route.
-pub fn voxel_mesh_steps() -> String {
-    "# 1. Hex mesh of the whole image box, one cell per voxel: blockMesh numbers the cells\n\
-     #    i + Nx*j + Nx*Ny*k, the image's own x-fastest order.\n\
+pub fn voxel_mesh_steps(refine: usize) -> String {
+    let cells = if refine > 1 {
+        format!(
+            "{refine} x {refine} x {refine} cells per voxel (flow.refine;\n\
+             #    why: see system/blockMeshDict)"
+        )
+    } else {
+        "one cell per voxel".to_string()
+    };
+    format!(
+        "# 1. Hex mesh of the whole image box, {cells}. blockMesh numbers the cells\n\
+     #    i + Nx*j + Nx*Ny*k, the x-fastest order of its grid.\n\
      blockMesh > log.blockMesh 2>&1\n\
      \n\
      # 2. Keep the fluid cells only. constant/fluidCells lists them (written by poretrap from the\n\
@@ -137,7 +146,7 @@ pub fn voxel_mesh_steps() -> String {
      mkdir -p constant/polyMesh/sets\n\
      cp constant/fluidCells constant/polyMesh/sets/fluid\n\
      subsetMesh fluid -patch grains -overwrite > log.subsetMesh 2>&1"
-        .to_string()
+    )
 }
 
 /// The `foamDictionary` retyping of the patches gmshToFoam writes as plain `patch`:

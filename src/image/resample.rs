@@ -1,5 +1,5 @@
-//! Cropping (a box of voxels) and integer downsampling (blocks of `factor`³ voxels) of images
-//! and pore masks.
+//! Cropping (a box of voxels), integer downsampling (blocks of `factor`³ voxels) of images and
+//! pore masks, and integer upsampling of pore masks (each voxel split into `factor`³).
 //!
 //! Downsampling by `factor` maps fine voxels `[f*I, f*I + f)` (per axis) to coarse voxel `I`;
 //! when a dim is not divisible by `factor`, the last `dim % factor` fine voxels of that axis are
@@ -128,6 +128,38 @@ pub fn downsample_mask(mask: &PoreMask, factor: usize) -> PoreMask {
     PoreMask::new(coarse, mask.voxel_size * factor as f64, pore)
 }
 
+/// Splits every voxel of `mask` into `factor`³ voxels of edge `voxel_size / factor`: fine voxel
+/// `(i, j, k)` is coarse voxel `(i / factor, j / factor, k / factor)`. The pore space is the
+/// same set of points (porosity, face connectivity and the pore/grain faces are unchanged);
+/// only the grid that discretises it is finer. `factor` 0 is taken as 1 (callers validate it).
+pub fn upsample_mask(mask: &PoreMask, factor: usize) -> PoreMask {
+    let f = factor.max(1);
+    if f == 1 {
+        return mask.clone();
+    }
+    let [nx, ny, nz] = mask.dims;
+    let fine = [nx * f, ny * f, nz * f];
+    let plane = fine[0] * fine[1];
+    let mut pore = vec![false; volume(fine)];
+    if plane > 0 {
+        pore.par_chunks_mut(plane)
+            .enumerate()
+            .for_each(|(kf, slab)| {
+                for jf in 0..fine[1] {
+                    let row = linear(mask.dims, 0, jf / f, kf / f);
+                    let coarse = &mask.pore[row..row + nx];
+                    for (i, out) in slab[jf * fine[0]..(jf + 1) * fine[0]]
+                        .chunks_mut(f)
+                        .enumerate()
+                    {
+                        out.fill(coarse[i]);
+                    }
+                }
+            });
+    }
+    PoreMask::new(fine, mask.voxel_size / f as f64, pore)
+}
+
 /// Downsamples a grey image by an integer `factor`: each coarse voxel is the mean of its
 /// `factor`³ fine voxels (rounded to nearest, halves up, for u8 and u16). Remainders are
 /// dropped; the voxel size (if known) becomes `factor * voxel_size`. `factor` is handled as in
@@ -243,6 +275,29 @@ mod tests {
         assert_eq!(tiny.dims, [1, 1, 0]);
         assert!(tiny.pore.is_empty());
         assert_eq!(downsample_mask(&m, 6).dims, [0, 0, 0]);
+    }
+
+    #[test]
+    fn upsample_splits_every_voxel_and_downsample_undoes_it() {
+        let dims = [5, 3, 4];
+        let pore: Vec<bool> = (0..volume(dims)).map(|n| (n * 7919) % 5 < 2).collect();
+        let m = PoreMask::new(dims, 3e-6, pore);
+        for f in [2, 3] {
+            let u = upsample_mask(&m, f);
+            assert_eq!(u.dims, [5 * f, 3 * f, 4 * f]);
+            assert_eq!(u.voxel_size, 3e-6 / f as f64);
+            // the same pore volume: f³ fine voxels per coarse pore voxel, porosity identical
+            let count = |m: &PoreMask| m.pore.iter().filter(|&&p| p).count();
+            assert_eq!(count(&u), f * f * f * count(&m));
+            assert_eq!(u.porosity(), m.porosity());
+            for (n, &p) in u.pore.iter().enumerate() {
+                let [i, j, k] = unlinear(u.dims, n);
+                assert_eq!(p, m.is_pore(i / f, j / f, k / f), "fine voxel {i} {j} {k}");
+            }
+            assert_eq!(downsample_mask(&u, f).pore, m.pore);
+        }
+        assert_eq!(upsample_mask(&m, 1), m);
+        assert_eq!(upsample_mask(&m, 0), m);
     }
 
     #[test]

@@ -284,6 +284,51 @@ pub struct FlowSection {
     /// OpenFOAM's mesh: voxel (default) or gmsh.
     #[serde(default)]
     pub mesh: FlowMeshName,
+    /// Flow cells per voxel edge: every voxel of the (cropped, downsampled) image is split into
+    /// refine³ cells of the flow grid, for both solvers (OpenFOAM: voxel mesh only). The pore
+    /// geometry stays the voxels'; the finer grid only shrinks the discretisation error of
+    /// the no-slip walls at voxel steps, so k converges to the voxel geometry's own value.
+    /// Flow-only runs. Default 1.
+    #[serde(default = "default_refine", deserialize_with = "deserialize_refine")]
+    #[schemars(range(min = 1))]
+    pub refine: usize,
+}
+
+fn default_refine() -> usize {
+    1
+}
+
+/// flow.refine: a whole number (0 passes here and is refused by validation with the rule).
+fn deserialize_refine<'de, D: serde::Deserializer<'de>>(d: D) -> Result<usize, D::Error> {
+    struct V;
+    impl serde::de::Visitor<'_> for V {
+        type Value = usize;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a whole number of flow cells per voxel edge (1, 2, 3, ...)")
+        }
+        fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<usize, E> {
+            usize::try_from(v).map_err(|_| E::custom(format!("{v} is too large")))
+        }
+        fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<usize, E> {
+            usize::try_from(v).map_err(|_| {
+                E::custom(format!(
+                    "expected a whole number of flow cells per voxel edge (1, 2, 3, ...), got {v}"
+                ))
+            })
+        }
+        fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<usize, E> {
+            // {v:?}: 2.0 shows as 2.0, not as a whole number
+            Err(E::custom(format!(
+                "expected a whole number of flow cells per voxel edge (1, 2, 3, ...), got {v:?}"
+            )))
+        }
+        fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<usize, E> {
+            Err(E::custom(format!(
+                "expected a whole number of flow cells per voxel edge (1, 2, 3, ...), got '{v}'"
+            )))
+        }
+    }
+    d.deserialize_any(V)
 }
 
 fn default_processes() -> usize {
@@ -304,6 +349,7 @@ impl Default for FlowSection {
             processes: default_processes(),
             openfoam_dir: None,
             mesh: FlowMeshName::default(),
+            refine: default_refine(),
         }
     }
 }

@@ -21,6 +21,12 @@ pub fn validate(manifest: &Manifest, file: &Path) -> Result<Plan, ManifestError>
     let base = file.parent().map(Path::to_path_buf).unwrap_or_default();
     let image = validate_image(&manifest.image, &base).map_err(bad)?;
     let flow = validate_flow(&manifest.flow, &base).map_err(bad)?;
+    if manifest.particles.is_some() && flow.refine > 1 {
+        return Err(bad(format!(
+            "flow.refine: {} is for flow-only runs; with particles the DEM walls, the painting of retained particles and the flow they sample all use the image grid; remove flow.refine (a finer image, or a smaller image.downsample, refines a particle run's grid)",
+            flow.refine
+        )));
+    }
     let particles = match &manifest.particles {
         Some(p) => Some(
             super::validate_particles::validate_particles(
@@ -213,6 +219,12 @@ fn validate_flow(flow: &FlowSection, base: &Path) -> Result<FlowPlan, String> {
     if flow.mesh == FlowMeshName::Gmsh && flow.solver != FlowSolverName::Openfoam {
         return Err("flow.mesh: gmsh meshes the pore space for OpenFOAM; set flow.solver: openfoam, or remove flow.mesh (the native solver works on the voxels)".into());
     }
+    if flow.refine == 0 {
+        return Err("flow.refine: expected a whole number of flow cells per voxel edge (1, 2, 3, ...), got 0".into());
+    }
+    if flow.refine > 1 && flow.mesh == FlowMeshName::Gmsh {
+        return Err(format!("flow.refine: {} splits voxels into cells of the voxel grid; flow.mesh: gmsh meshes the smoothed pore surface with its own cells; use flow.mesh: voxel, or remove flow.refine", flow.refine));
+    }
     if flow.solver == FlowSolverName::Openfoam {
         if flow.sides == SidesName::Periodic {
             return Err("flow.sides: periodic sides are not available with solver openfoam (the voxel case has wall or symmetry sides); use wall or symmetry, or solver native".into());
@@ -243,5 +255,6 @@ fn validate_flow(flow: &FlowSection, base: &Path) -> Result<FlowPlan, String> {
             FlowMeshName::Voxel => FlowMeshKind::Voxel,
             FlowMeshName::Gmsh => FlowMeshKind::Gmsh,
         },
+        refine: flow.refine,
     })
 }

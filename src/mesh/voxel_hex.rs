@@ -1,4 +1,5 @@
-//! Voxel hex mesh of the pore space for OpenFOAM: a blockMesh box with one cell per voxel and
+//! Voxel hex mesh of the pore space for OpenFOAM: a blockMesh box with one cell per voxel (or,
+//! with flow.refine r, per voxel of the image upsampled by r: r³ cells per image voxel) and
 //! patches inlet (flow-axis min), outlet (max), sides and an empty `grains` wall patch, plus the
 //! cellSet of the fluid cells that `subsetMesh fluid -patch grains -overwrite` keeps.
 //!
@@ -131,15 +132,24 @@ fn box_face(axis: usize, max: bool) -> &'static str {
     }
 }
 
-/// `system/blockMeshDict` for the image box, in voxel units scaled by the voxel size.
-pub fn block_mesh_dict(mask: &PoreMask, axis: Axis, sides: SideCondition) -> String {
+/// `system/blockMeshDict` for the image box, in cell units scaled by the cell size. `mask` is
+/// the grid of the mesh: the image itself (`refine` 1) or the image with every voxel split into
+/// `refine`³ voxels ([`crate::image::resample::upsample_mask`]); `refine` only words the
+/// comments.
+pub fn block_mesh_dict(mask: &PoreMask, axis: Axis, sides: SideCondition, refine: usize) -> String {
     let [nx, ny, nz] = mask.dims;
+    let r = refine.max(1);
     let a = axis.index();
     let vertices = format!(
         "vertices\n(\n    (0 0 0)\n    ({nx} 0 0)\n    ({nx} {ny} 0)\n    (0 {ny} 0)\n    (0 0 {nz})\n    ({nx} 0 {nz})\n    ({nx} {ny} {nz})\n    (0 {ny} {nz})\n);"
     );
+    let per_voxel = if r > 1 {
+        format!("{r} x {r} x {r} cells per image voxel")
+    } else {
+        "one cell per voxel".to_string()
+    };
     let blocks = format!(
-        "blocks\n(\n    // one cell per voxel\n    hex (0 1 2 3 4 5 6 7) ({nx} {ny} {nz}) simpleGrading (1 1 1)\n);"
+        "blocks\n(\n    // {per_voxel}\n    hex (0 1 2 3 4 5 6 7) ({nx} {ny} {nz}) simpleGrading (1 1 1)\n);"
     );
     let side_faces: Vec<&str> = (0..3)
         .filter(|&ax| ax != a)
@@ -177,15 +187,40 @@ pub fn block_mesh_dict(mask: &PoreMask, axis: Axis, sides: SideCondition) -> Str
     ));
     boundary.push_str(");");
 
-    let body = Dict::new()
-        .comment(&format!(
-            "Box of the {nx} x {ny} x {nz} voxel image, in voxel units; flow along {axis}."
-        ))
-        .set_c(
-            "convertToMeters",
-            dict::num(mask.voxel_size),
-            "voxel edge length, m (from the image)",
-        )
+    let body = if r > 1 {
+        Dict::new()
+            .comment(&format!(
+                "Box of the {} x {} x {} voxel image with every voxel split into {r} x {r} x {r} cells\n\
+                 (flow.refine: {r}): {nx} x {ny} x {nz} cells, in cell units; flow along {axis}.",
+                nx / r,
+                ny / r,
+                nz / r
+            ))
+            .comment(
+                "Why split: the grain walls are the voxels' faces, a staircase wherever a throat\n\
+                 turns. With one cell per voxel a throat one or two voxels wide has one or two\n\
+                 cells across, too few for the wall shear: k is then off from the voxel\n\
+                 geometry's own value by several per cent (and native and OpenFOAM differ, as\n\
+                 they discretise the steps differently). Splitting keeps the same walls and\n\
+                 shrinks that error with the cell size.",
+            )
+            .set_c(
+                "convertToMeters",
+                dict::num(mask.voxel_size),
+                &format!("cell edge length, m: the image's voxel size / {r}"),
+            )
+    } else {
+        Dict::new()
+            .comment(&format!(
+                "Box of the {nx} x {ny} x {nz} voxel image, in voxel units; flow along {axis}."
+            ))
+            .set_c(
+                "convertToMeters",
+                dict::num(mask.voxel_size),
+                "voxel edge length, m (from the image)",
+            )
+    };
+    let body = body
         .blank()
         .raw(vertices)
         .blank()
@@ -199,12 +234,18 @@ pub fn block_mesh_dict(mask: &PoreMask, axis: Axis, sides: SideCondition) -> Str
     dict::file("dictionary", Some("system"), "blockMeshDict", &body)
 }
 
-/// The cellSet `fluid` listing the kept cells (blockMesh cell labels = linear voxel indices).
-pub fn fluid_cell_set(cells: &[usize], dims: Dims) -> String {
+/// The cellSet `fluid` listing the kept cells (blockMesh cell labels = linear voxel indices of
+/// the `dims` grid: the image, or the image split `refine`³).
+pub fn fluid_cell_set(cells: &[usize], dims: Dims, refine: usize) -> String {
     let mut s = dict::header("cellSet", Some("constant/polyMesh/sets"), "fluid");
+    let grid = if refine > 1 {
+        format!("mesh (the image with each voxel split into {refine} x {refine} x {refine} cells)")
+    } else {
+        "image".to_string()
+    };
     let _ = writeln!(
         s,
-        "\n// Fluid cells of the {} x {} x {} image that carry flow: cell label i + Nx*j + Nx*Ny*k.",
+        "\n// Fluid cells of the {} x {} x {} {grid} that carry flow: cell label i + Nx*j + Nx*Ny*k.",
         dims[0], dims[1], dims[2]
     );
     let _ = writeln!(s, "{}\n(", cells.len());
@@ -251,13 +292,13 @@ mod tests {
     #[test]
     fn block_mesh_dict_names_the_patches() {
         let m = mask([4, 3, 2], |_, _, _| true);
-        let d = block_mesh_dict(&m, Axis::Y, SideCondition::Symmetry);
+        let d = block_mesh_dict(&m, Axis::Y, SideCondition::Symmetry, 1);
         assert!(d.contains("hex (0 1 2 3 4 5 6 7) (4 3 2)"));
         assert!(d.contains("convertToMeters 1e-06;"));
         assert!(d.contains("inlet // y = 0"));
         assert!(d.contains("faces ((0 1 5 4));"));
         assert!(d.contains("type symmetry;"));
-        let set = fluid_cell_set(&[0, 3, 7], m.dims);
+        let set = fluid_cell_set(&[0, 3, 7], m.dims, 1);
         assert!(set.contains("class       cellSet;"));
         assert!(set.contains("\n3\n(\n0\n3\n7\n)\n"));
     }

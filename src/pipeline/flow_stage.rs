@@ -7,6 +7,7 @@ use crate::foam::case::CaseSpec;
 use crate::foam::run::{CheckMeshSummary, Openfoam};
 use crate::foam::tet_case::{MeshRoute, TetMesh};
 use crate::geom::Axis;
+use crate::image::resample::upsample_mask;
 use crate::image::voxel::PoreMask;
 use crate::mesh::surface::SurfaceCheck;
 use crate::mesh::voxel_hex;
@@ -14,6 +15,7 @@ use crate::native::stokes::{self, Drive, FluidField, Sides, StokesParams};
 use crate::progress::Stage;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
+use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 
 /// 1 mD in m².
@@ -47,6 +49,9 @@ pub struct FlowSummary {
     pub flow_rate_m3_s: f64,
     /// Superficial velocity Q/A over the bulk cross-section, m/s.
     pub darcy_velocity_m_s: f64,
+    /// Flow cells per voxel edge (flow.refine): the flow grid splits each voxel refine³.
+    pub refine: usize,
+    /// Fluid cells of the flow grid that carry flow (the percolating pore voxels × refine³).
     pub fluid_voxels: usize,
     pub iterations: usize,
     pub converged: bool,
@@ -128,8 +133,19 @@ pub fn stokes_params(flow: &FlowPlan, axis: Axis) -> StokesParams {
     }
 }
 
-/// Solve the flow through `fluid` (the percolating cluster along `axis`); external cases go
-/// under `cases_dir`.
+/// The grid the flow is solved on: `fluid` itself, or with flow.refine r > 1 every voxel split
+/// into r³ cells of edge voxel/r. Upsampling keeps face connectivity, so the percolating
+/// cluster of the fine grid is the fine grid of the percolating cluster.
+pub fn flow_grid<'a>(fluid: &'a PoreMask, flow: &FlowPlan) -> Cow<'a, PoreMask> {
+    if flow.refine > 1 {
+        Cow::Owned(upsample_mask(fluid, flow.refine))
+    } else {
+        Cow::Borrowed(fluid)
+    }
+}
+
+/// Solve the flow through `fluid` (the percolating cluster along `axis`, on the image grid);
+/// external cases go under `cases_dir`. The outcome is on the flow grid ([`flow_grid`]).
 pub fn solve_flow(
     fluid: &PoreMask,
     flow: &FlowPlan,
@@ -137,7 +153,10 @@ pub fn solve_flow(
     cases_dir: &Path,
 ) -> Result<FlowOutcome> {
     match flow.solver {
-        FlowSolverKind::Native => solve_native(fluid, flow, axis).map(|f| outcome_of_native(&f)),
+        FlowSolverKind::Native => solve_native(&flow_grid(fluid, flow), flow, axis)
+            .map(|f| outcome_of_native(&f, flow.refine)),
+        // the case writer splits the voxels itself (flow.refine is in the case spec), so that
+        // the case says so in its comments
         FlowSolverKind::OpenFoam => solve_openfoam(fluid, flow, axis, cases_dir),
     }
 }
@@ -166,7 +185,8 @@ pub fn solve_native(fluid: &PoreMask, flow: &FlowPlan, axis: Axis) -> Result<Flu
     Ok(field)
 }
 
-pub fn outcome_of_native(field: &FluidField) -> FlowOutcome {
+/// The run's flow outputs of a native solve on a grid refined `refine` times.
+pub fn outcome_of_native(field: &FluidField, refine: usize) -> FlowOutcome {
     FlowOutcome {
         permeability: Permeability::new(field.axis, field.permeability_m2),
         summary: FlowSummary {
@@ -174,6 +194,7 @@ pub fn outcome_of_native(field: &FluidField) -> FlowOutcome {
             solver: "native",
             flow_rate_m3_s: field.flow_rate_m3_s,
             darcy_velocity_m_s: field.darcy_velocity,
+            refine,
             fluid_voxels: field.fluid_voxels,
             iterations: field.iterations,
             converged: field.converged,
@@ -228,6 +249,7 @@ pub fn case_spec(
             FlowMeshKind::Voxel => MeshRoute::Voxel,
             FlowMeshKind::Gmsh => MeshRoute::Gmsh(TetMesh::default()),
         },
+        refine: flow.refine,
         ..CaseSpec::default()
     })
 }
@@ -294,6 +316,7 @@ pub fn outcome_of_openfoam(solve: &FoamSolve) -> FlowOutcome {
             solver: "openfoam",
             flow_rate_m3_s: result.flow_rate,
             darcy_velocity_m_s: result.flow_rate / case.bulk_area(),
+            refine: case.spec.refine,
             fluid_voxels: case.fluid_voxels,
             iterations: result.iterations as usize,
             converged: result.stagnated,

@@ -66,6 +66,13 @@ pub fn run_particles(
     let cases_dir = &out.join("cases");
     let native_pair = flow_plan.solver == FlowSolverKind::Native
         && particles.solver == ParticleSolverKind::Native;
+    if flow_plan.refine > 1 {
+        // the manifest refuses this with the same reason; a plan built in code is held to it too
+        bail!(
+            "flow.refine: {} is for flow-only runs; the particle stage works on the image grid",
+            flow_plan.refine
+        );
+    }
     if checkpoints.resume && !native_pair {
         bail!("--resume: checkpoints are written by native flow + native particle runs only");
     }
@@ -206,7 +213,7 @@ pub fn run_particles(
         None => None,
     };
     let clean_flow = match (&native_flow, &foam_flow) {
-        (Some(n), _) => n.clean_field().map(outcome_of_native),
+        (Some(n), _) => n.clean_field().map(|f| outcome_of_native(f, 1)),
         (None, Some(f)) => f.first_solve().map(outcome_of_openfoam),
         (None, None) => None,
     }

@@ -111,6 +111,9 @@ pub struct FlowPlan {
     pub openfoam_dir: Option<PathBuf>,
     /// OpenFOAM's mesh of the pore space.
     pub mesh: FlowMeshKind,
+    /// Flow cells per voxel edge (>= 1): each voxel is split into refine³ cells of the flow
+    /// grid (flow-only runs; the native solver and OpenFOAM's voxel mesh).
+    pub refine: usize,
 }
 
 /// How OpenFOAM's mesh is made.

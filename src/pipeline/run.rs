@@ -2,7 +2,7 @@
 //! provenance.json, tables/ and vtk/ into the output folder.
 
 use super::checkpoint::{sha256_hex, CheckpointOptions};
-use super::flow_stage::{solve_flow, FlowOutcome, FlowSummary, Permeability};
+use super::flow_stage::{flow_grid, solve_flow, FlowOutcome, FlowSummary, Permeability};
 use super::load::load_pore_mask;
 use super::output::{write_atomic, write_json};
 use super::particle_stage::run_particles;
@@ -148,7 +148,8 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
 
     let t = Instant::now();
     for (field, fluid) in &fields {
-        write_flow_outputs(out, field, fluid)?;
+        // the flow outputs are on the flow grid (the image split flow.refine³)
+        write_flow_outputs(out, field, &flow_grid(fluid, &plan.flow))?;
     }
     let fields: Vec<FlowOutcome> = fields.into_iter().map(|(f, _)| f).collect();
     timings.output = t.elapsed().as_secs_f64();

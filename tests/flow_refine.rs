@@ -1,0 +1,224 @@
+//! `flow.refine: r` splits every voxel into r³ flow cells, for the native solver and for
+//! OpenFOAM's voxel mesh, through `poretrap run`: the geometry (porosity, the pore/grain faces)
+//! is the image's, only the grid is finer.
+//!
+//! - Plane channel of gap n voxels: both solvers put the no-slip wall half a cell from the
+//!   first cell centre, u_ghost = −u₁ (native's staggered ghost, OpenFOAM's noSlip gradient
+//!   u₁/(Δ/2)). The 3-point Laplacian is exact on the parabola; the wall rule lifts the whole
+//!   profile by GΔ²/(8μ) and the midpoint sum of the parabola adds GΔ²/(24μ) to the mean, so
+//!   the discrete channel has k = (h² + 2Δ²)/12 exactly: refine 2 quarters the relative error
+//!   2/n², to the solvers' tolerance.
+//! - A stepped 2 x 2 throat (zigzag): the solvers discretise the steps differently, so their k
+//!   differ at one cell per voxel and come together as the voxels are split.
+
+use std::path::Path;
+
+mod common;
+use common::poretrap;
+use serde_json::Value;
+
+fn results(dir: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap()
+}
+
+fn run(d: &Path, name: &str, yaml: &str) -> Value {
+    std::fs::write(d.join(format!("{name}.yaml")), yaml).unwrap();
+    let o = poretrap(d, &["run", &format!("{name}.yaml"), "--out", name]);
+    assert!(o.ok(), "{name}: {}", o.log());
+    results(&d.join(name))
+}
+
+fn k(r: &Value) -> f64 {
+    r["permeability"]["k_m2"].as_f64().unwrap()
+}
+
+fn openfoam_missing(test: &str) -> bool {
+    match poretrap::foam::run::Openfoam::locate(None, None, false) {
+        Ok(_) => false,
+        Err(e) => {
+            eprintln!("skipping {test}: {e}");
+            true
+        }
+    }
+}
+
+/// Gap 4 voxels of 1 µm between one-voxel solid layers (y = 0, 5), 8 long, 4 wide; bulk
+/// cross-section 6 x 4 voxels, so k_bulk = (4/6) k_channel.
+fn channel(d: &Path) {
+    let o = poretrap(
+        d,
+        &[
+            "generate",
+            "channel",
+            "--gap",
+            "4",
+            "--length",
+            "8",
+            "--width",
+            "4",
+            "--voxel-size",
+            "1 um",
+            "--out",
+            "ch.mhd",
+        ],
+    );
+    assert!(o.ok(), "{}", o.log());
+}
+
+fn channel_yaml(solver: &str, refine: usize) -> String {
+    format!(
+        "version: 1\nname: ch\nimage: {{ path: ch.mhd }}\nflow:\n  solver: {solver}\n  sides: symmetry\n  tolerance: 1e-9\n  refine: {refine}\n"
+    )
+}
+
+/// (h² + 2Δ²)/12 over the channel, times its share 4/6 of the bulk cross-section, m².
+fn discrete_channel_k(refine: usize) -> f64 {
+    let (h, cell) = (4e-6, 1e-6 / refine as f64);
+    (h * h + 2.0 * cell * cell) / 12.0 * 4.0 / 6.0
+}
+
+#[test]
+fn native_refine_splits_the_grid_not_the_geometry_and_quarters_the_wall_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    channel(d);
+    let r1 = run(d, "native_r1", &channel_yaml("native", 1));
+    let r2 = run(d, "native_r2", &channel_yaml("native", 2));
+    for (r, refine) in [(&r1, 1), (&r2, 2)] {
+        let err = k(r) / discrete_channel_k(refine) - 1.0;
+        eprintln!(
+            "native channel refine {refine}: k = {:e}, discrete (h^2 + 2 d^2)/12 share: {:e}, {err:+e}",
+            k(r),
+            discrete_channel_k(refine)
+        );
+        assert!(err.abs() < 1e-6, "refine {refine}: {err}");
+        assert_eq!(r["flow"][0]["refine"], refine);
+    }
+    // the continuum channel: +12.5 % at one cell per voxel, +3.125 % at two
+    let exact = 16e-12 / 12.0 * 4.0 / 6.0;
+    assert!((k(&r1) / exact - 1.125).abs() < 1e-6);
+    assert!((k(&r2) / exact - 1.03125).abs() < 1e-6);
+    // the same pore space on a grid of 8 cells per voxel
+    assert_eq!(r1["porosity"], r2["porosity"]);
+    assert_eq!(r1["connected_porosity"], r2["connected_porosity"]);
+    let cells = |r: &Value| r["flow"][0]["fluid_voxels"].as_u64().unwrap();
+    assert_eq!(cells(&r1), 8 * 4 * 4);
+    assert_eq!(cells(&r2), 8 * cells(&r1));
+    // outputs on the fine grid; plan.yaml reruns the refinement
+    let vti = std::fs::read_to_string(d.join("native_r2/vtk/flow_x.vti")).unwrap();
+    assert!(
+        vti.contains("WholeExtent=\"0 16 0 12 0 8\""),
+        "{}",
+        &vti[..400]
+    );
+    let plan = std::fs::read_to_string(d.join("native_r2/plan.yaml")).unwrap();
+    assert!(plan.contains("refine: 2"), "{plan}");
+    let plan = std::fs::read_to_string(d.join("native_r1/plan.yaml")).unwrap();
+    assert!(plan.contains("refine: 1"), "{plan}");
+}
+
+/// The zigzag of tests/openfoam_voxel.rs: a 2 x 2 duct stepping one voxel sideways every 3
+/// voxels, 12 x 8 x 4 voxels of 1 µm, as a raw u8 file (0 pore, 1 solid).
+fn zigzag(d: &Path) {
+    let dims = [12usize, 8, 4];
+    let mut bytes = vec![1u8; dims.iter().product()];
+    for k in 0..dims[2] {
+        for j in 0..dims[1] {
+            for i in 0..dims[0] {
+                if (1..=2).contains(&k) && (1 + i / 3..=2 + i / 3).contains(&j) {
+                    bytes[i + dims[0] * (j + dims[1] * k)] = 0;
+                }
+            }
+        }
+    }
+    std::fs::write(d.join("zigzag.raw"), bytes).unwrap();
+}
+
+fn zigzag_yaml(solver: &str, refine: usize) -> String {
+    format!(
+        "version: 1\nname: zigzag\nimage: {{ path: zigzag.raw, dims: [12, 8, 4], voxel_size: 1 um }}\nflow:\n  solver: {solver}\n  sides: wall\n  tolerance: 1e-9\n  refine: {refine}\n"
+    )
+}
+
+#[test]
+fn openfoam_refine_splits_each_voxel_and_the_solvers_meet() {
+    if openfoam_missing("openfoam_refine") {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    // Straight walls: OpenFOAM's noSlip is native's ghost rule, so the discrete channel value
+    // holds for OpenFOAM too, on the split grid (SIMPLE stops at a 1e-5 flow-rate stagnation).
+    channel(d);
+    let of = run(d, "of_channel_r2", &channel_yaml("openfoam", 2));
+    let err = k(&of) / discrete_channel_k(2) - 1.0;
+    eprintln!("OpenFOAM channel refine 2: {:e}, {err:+e}", k(&of));
+    assert!(err.abs() < 1e-4, "{err}");
+    assert_eq!(of["flow"][0]["refine"], 2);
+    assert_eq!(of["flow"][0]["fluid_voxels"], 8 * 128);
+    assert_eq!(of["flow"][0]["mesh"]["check_mesh"]["cells"], 8 * 128);
+    let case = d.join("of_channel_r2/cases/openfoam_x");
+    let block = std::fs::read_to_string(case.join("system/blockMeshDict")).unwrap();
+    for line in [
+        "// Box of the 8 x 6 x 4 voxel image with every voxel split into 2 x 2 x 2 cells",
+        "// (flow.refine: 2): 16 x 12 x 8 cells, in cell units; flow along x.",
+        "convertToMeters 5e-07; // cell edge length, m: the image's voxel size / 2",
+        "hex (0 1 2 3 4 5 6 7) (16 12 8) simpleGrading (1 1 1)",
+    ] {
+        assert!(block.contains(line), "{line}\n{block}");
+    }
+    let allrun = std::fs::read_to_string(case.join("Allrun")).unwrap();
+    assert!(
+        allrun.contains("# 1. Hex mesh of the whole image box, 2 x 2 x 2 cells per voxel"),
+        "{allrun}"
+    );
+
+    // Steps: native/OpenFOAM - 1 shrinks when the voxels are split.
+    zigzag(d);
+    let mut diff = Vec::new();
+    for refine in [1, 2] {
+        let n = run(d, &format!("nat_r{refine}"), &zigzag_yaml("native", refine));
+        let f = run(
+            d,
+            &format!("of_r{refine}"),
+            &zigzag_yaml("openfoam", refine),
+        );
+        assert_eq!(n["porosity"], f["porosity"]);
+        assert_eq!(n["flow"][0]["fluid_voxels"], f["flow"][0]["fluid_voxels"]);
+        let dk = k(&n) / k(&f) - 1.0;
+        eprintln!(
+            "zigzag refine {refine}: native {:e}, OpenFOAM {:e}, native/OpenFOAM - 1 = {:+.2} %",
+            k(&n),
+            k(&f),
+            100.0 * dk
+        );
+        diff.push(dk);
+    }
+    assert!(diff[0] > 0.05, "{diff:?}");
+    assert!(diff[1] > 0.0 && diff[1] < 0.6 * diff[0], "{diff:?}");
+}
+
+#[test]
+fn export_writes_the_split_mesh_into_the_case_folder() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    channel(d);
+    std::fs::write(d.join("m.yaml"), channel_yaml("openfoam", 3)).unwrap();
+    let o = poretrap(d, &["export", "m.yaml", "--to", "exp"]);
+    assert!(o.ok(), "{}", o.log());
+    let plan = std::fs::read_to_string(d.join("exp/plan.yaml")).unwrap();
+    assert!(plan.contains("refine: 3"), "{plan}");
+    let case = d.join("exp/cases/openfoam_x");
+    let block = std::fs::read_to_string(case.join("system/blockMeshDict")).unwrap();
+    assert!(
+        block.contains("hex (0 1 2 3 4 5 6 7) (24 18 12)"),
+        "{block}"
+    );
+    let cells = std::fs::read_to_string(case.join("constant/fluidCells")).unwrap();
+    assert!(
+        cells.contains("// Fluid cells of the 24 x 18 x 12 mesh (the image with each voxel split into 3 x 3 x 3 cells) that carry flow"),
+        "{}",
+        &cells[..600]
+    );
+    assert!(cells.contains(&format!("\n{}\n(", 27 * 128)), "cell count");
+}

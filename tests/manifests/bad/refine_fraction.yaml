@@ -1,0 +1,6 @@
+version: 1
+name: sc
+image:
+  path: sc.mhd
+flow:
+  refine: 1.5

@@ -7,12 +7,15 @@
 # iteration after which the flow rate stays within 0.5 % of the last one; native counted from the
 # start of its setup, OpenFOAM from the start of blockMesh) and that ratio; both k and their
 # difference.
-# Usage: [SC_FRACTIONS="0.216 0.125"] [BEREA_SIZES="40"] scripts/bench-flow.sh [sizes...]
+# Usage: [SC_FRACTIONS="0.216 0.125"] [BEREA_SIZES="40"] [REFINE="1 2"] scripts/bench-flow.sh [sizes...]
 #   sizes: voxels per simple-cubic cell side (default 40; one SC c = 0.216 cell at 80 takes ~30 min
 #   of simpleFoam on this 2-core machine); BEREA_SIZES: sides of centred sub-volumes of the
 #   Berea 200³ crop (40 is centred at 80, as in earlier tables).
 # GMSH=1 adds OpenFOAM's gmsh (tetrahedral) route on the same geometry: its mesh cells,
 # wall time, k and its bias against the voxel route (k_gmsh / k_openfoam - 1).
+# REFINE="1 2" runs every scene at each flow.refine (each voxel split into r³ flow cells for both
+# solvers, the voxel geometry kept; default 1): cells is then the fluid cells of the split grid.
+# The gmsh route meshes the surface, not the voxels, so GMSH=1 runs it at refine 1 only.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 sizes=("${@:-40}")
@@ -43,12 +46,12 @@ PY
 
 # scene NAME IMAGE-SECTION SIDES
 run_scene() {
-  local name=$1 image=$2 sides=$3
+  local name=$1 image=$2 sides=$3 refine=${4:-1}
   local dir="$work/$name"   # OpenFOAM refuses paths with spaces or special characters
   mkdir -p "$dir"
   for solver in native openfoam; do
-    printf 'version: 1\nname: %s\nimage: %s\nflow:\n  solver: %s\n  sides: %s\n' \
-      "$name" "$image" "$solver" "$sides" > "$dir/$solver.yaml"
+    printf 'version: 1\nname: %s\nimage: %s\nflow:\n  solver: %s\n  sides: %s\n  refine: %s\n' \
+      "$name" "$image" "$solver" "$sides" "$refine" > "$dir/$solver.yaml"
   done
   printf 'version: 1\nname: %s\nimage: %s\nflow:\n  solver: openfoam\n  mesh: gmsh\n  sides: %s\n' \
     "$name" "$image" "$sides" > "$dir/gmsh.yaml"
@@ -73,7 +76,7 @@ run_scene() {
   kn=$(field "$dir/native-1/results.json" "r['permeability']['k_m2']")
   kf=$(field "$dir/openfoam-1/results.json" "r['permeability']['k_m2']")
   cells=$(field "$dir/native-1/results.json" "r['flow'][0]['fluid_voxels']")
-  if [ "${GMSH:-0}" = 1 ]; then
+  if [ "${GMSH:-0}" = 1 ] && [ "$refine" = 1 ]; then
     local s=$(date +%s.%N) tg kg tets
     "$bin" run "$dir/gmsh.yaml" --out "$dir/gmsh-1" -q > /dev/null
     tg=$(python3 -c "import sys,time; print(time.time() - float(sys.argv[1]))" "$s")
@@ -96,14 +99,18 @@ for n in "${sizes[@]}"; do
   for c in ${SC_FRACTIONS-0.216 0.125}; do
     "$bin" generate sc-array --solid-fraction "$c" --cell-voxels "$n" --voxel-size "10 um" \
       --out "$work/sc_${c}_$n.mhd" > /dev/null
-    run_scene "sc_c${c}_${n}cube" "{ path: $work/sc_${c}_$n.mhd }" symmetry
+    for r in ${REFINE:-1}; do
+      run_scene "sc_c${c}_${n}cube_r$r" "{ path: $work/sc_${c}_$n.mhd }" symmetry "$r"
+    done
   done
 done
 if [ -f "$berea" ]; then
   for n in ${BEREA_SIZES-40}; do
     o=$(( (200 - n) / 2 ))   # centred sub-volume of the 200³ crop
-    run_scene "berea_crop_${n}cube_at$o" \
-      "{ path: $berea, dims: [200, 200, 200], voxel_size: 5.345 um, crop: { origin: [$o, $o, $o], size: [$n, $n, $n] } }" wall
+    for r in ${REFINE:-1}; do
+      run_scene "berea_crop_${n}cube_at${o}_r$r" \
+        "{ path: $berea, dims: [200, 200, 200], voxel_size: 5.345 um, crop: { origin: [$o, $o, $o], size: [$n, $n, $n] } }" wall "$r"
+    done
   done
 else
   echo "skipping Berea: $berea not found"

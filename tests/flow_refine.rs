@@ -222,3 +222,46 @@ fn export_writes_the_split_mesh_into_the_case_folder() {
     );
     assert!(cells.contains(&format!("\n{}\n(", 27 * 128)), "cell count");
 }
+
+#[test]
+fn the_flow_refine_study_takes_the_most_refined_level_as_its_reference() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    channel(d);
+    std::fs::write(d.join("m.yaml"), channel_yaml("native", 1)).unwrap();
+    let o = poretrap(
+        d,
+        &[
+            "convergence",
+            "m.yaml",
+            "--study",
+            "flow-refine",
+            "--levels",
+            "1,2,4",
+            "--out",
+            "conv",
+        ],
+    );
+    assert!(o.ok(), "{}", o.log());
+    let r: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("conv/convergence.json")).unwrap())
+            .unwrap();
+    assert_eq!(r["key"], "flow.refine");
+    assert_eq!(r["reference"]["Finest"], 2, "{}", r["reference"]);
+    // k(r) ∝ 1 + 2/(4r)²: the errors against refine 4 are exact ratios
+    let level4 = 1.0 + 2.0 / 256.0;
+    for (i, refine) in [1.0, 2.0, 4.0].into_iter().enumerate() {
+        let l = &r["levels"][i];
+        assert_eq!(l["fineness"], 1.0 / refine);
+        let (q, e) = (
+            &l["errors"][0][0],
+            l["errors"][0][1]["error"].as_f64().unwrap(),
+        );
+        assert_eq!(q, "permeability");
+        let expected = (1.0 + 2.0 / (16.0 * refine * refine)) / level4 - 1.0;
+        assert!(
+            (e - expected).abs() < 1e-8,
+            "refine {refine}: {e} vs {expected}"
+        );
+    }
+}

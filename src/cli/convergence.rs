@@ -11,6 +11,9 @@ use std::process::ExitCode;
 pub enum StudyArg {
     /// image.downsample (default levels 1,2,3,4); error of k.
     FlowResolution,
+    /// flow.refine (default levels 1,2,3): each voxel split into refine³ flow cells, the
+    /// image's geometry kept; error of k. Flow-only manifests.
+    FlowRefine,
     /// particles.contact_step_fraction (default 0.6,0.3,0.15,0.075).
     DemStep,
     /// coupling.interval (levels required, e.g. "4 ms,2 ms,1 ms").
@@ -35,15 +38,15 @@ pub struct Args {
     /// Which setting to refine.
     #[arg(long, value_enum)]
     study: StudyArg,
-    /// The setting's values, comma-separated, as written in a manifest; the smallest is the
-    /// finest and the reference.
+    /// The setting's values, comma-separated, as written in a manifest; the finest (the
+    /// smallest, or for flow-refine the largest) is the reference.
     #[arg(long, value_name = "V1,V2,...")]
     levels: Option<String>,
     /// Other manifest values fixed for every level (`--set coupling.pore_volumes=0.5`); one
     /// value each.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
-    /// The quantity whose error the plot shows: permeability (default of flow-resolution) or
+    /// The quantity whose error the plot shows: permeability (default of flow-resolution and flow-refine) or
     /// retained-fraction (default of the particle studies), lambda, k-history.
     #[arg(long, value_enum)]
     quantity: Option<QuantityArg>,
@@ -59,6 +62,7 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let study = match args.study {
         StudyArg::FlowResolution => Study::FlowResolution,
+        StudyArg::FlowRefine => Study::FlowRefine,
         StudyArg::DemStep => Study::DemStep,
         StudyArg::CouplingInterval => Study::CouplingInterval,
         StudyArg::FlowUpdateThreshold => Study::FlowUpdateThreshold,

@@ -22,6 +22,8 @@ use std::path::Path;
 pub enum Study {
     /// image.downsample: voxels of the image per flow-grid voxel (1 is the image itself).
     FlowResolution,
+    /// flow.refine: flow cells per voxel edge on the image's own geometry (flow-only runs).
+    FlowRefine,
     /// particles.contact_step_fraction: the DEM contact step as a fraction of the contact time.
     DemStep,
     /// coupling.interval: time between drag exchanges and flow-update checks.
@@ -35,6 +37,7 @@ impl Study {
     pub fn key(self) -> &'static str {
         match self {
             Study::FlowResolution => "image.downsample",
+            Study::FlowRefine => "flow.refine",
             Study::DemStep => "particles.contact_step_fraction",
             Study::CouplingInterval => "coupling.interval",
             Study::FlowUpdateThreshold => "coupling.flow_update",
@@ -44,6 +47,7 @@ impl Study {
     pub fn name(self) -> &'static str {
         match self {
             Study::FlowResolution => "flow-resolution",
+            Study::FlowRefine => "flow-refine",
             Study::DemStep => "dem-step",
             Study::CouplingInterval => "coupling-interval",
             Study::FlowUpdateThreshold => "flow-update-threshold",
@@ -54,6 +58,7 @@ impl Study {
     pub fn default_levels(self) -> Option<&'static [&'static str]> {
         match self {
             Study::FlowResolution => Some(&["1", "2", "3", "4"]),
+            Study::FlowRefine => Some(&["1", "2", "3"]),
             Study::DemStep => Some(&["0.6", "0.3", "0.15", "0.075"]),
             Study::CouplingInterval => None,
             Study::FlowUpdateThreshold => Some(&["0.008", "0.004", "0.002", "0.001"]),
@@ -63,7 +68,7 @@ impl Study {
     /// The quantity whose error the plot shows unless another is asked for.
     pub fn default_quantity(self) -> StudyQuantity {
         match self {
-            Study::FlowResolution => StudyQuantity::Permeability,
+            Study::FlowResolution | Study::FlowRefine => StudyQuantity::Permeability,
             _ => StudyQuantity::RetainedFraction,
         }
     }
@@ -73,6 +78,8 @@ impl Study {
         let p = plan.particles.as_ref();
         match self {
             Study::FlowResolution => plan.image.downsample as f64,
+            // the cell edge in voxels: refine 4 is finer than 2
+            Study::FlowRefine => 1.0 / plan.flow.refine as f64,
             Study::DemStep => p.map_or(f64::NAN, |p| p.dem.contact_step_fraction),
             Study::CouplingInterval => p.and_then(|p| p.interval).unwrap_or(f64::NAN),
             Study::FlowUpdateThreshold => p.map_or(f64::NAN, |p| p.flow_update),

@@ -90,7 +90,8 @@ impl LevelResult {
 pub struct Level {
     /// The value of the studied key as written ("2", "0.075", "1 ms").
     pub value: String,
-    /// Its size in SI (voxels per coarse voxel, step fraction, s, fraction): smaller is finer.
+    /// Its size in SI (voxels per coarse voxel, flow cell edge in voxels = 1/refine, step
+    /// fraction, s, fraction): smaller is finer.
     pub fineness: f64,
     /// Wall time of the whole run, s (`None` when it failed).
     pub wall_time_s: Option<f64>,

@@ -23,7 +23,7 @@ pub fn validate(manifest: &Manifest, file: &Path) -> Result<Plan, ManifestError>
     let flow = validate_flow(&manifest.flow, &base).map_err(bad)?;
     if manifest.particles.is_some() && flow.refine > 1 {
         return Err(bad(format!(
-            "flow.refine: {} is for flow-only runs; with particles the DEM walls, the painting of retained particles and the flow they sample all use the image grid; remove flow.refine (a finer image, or a smaller image.downsample, refines a particle run's grid)",
+            "flow.refine: {} is for flow-only runs; with particles the flow the particles sample and the painting of retained particles use the image grid (particles.wall_refine refines the DEM walls only); remove flow.refine (a finer image, or a smaller image.downsample, refines a particle run's flow grid)",
             flow.refine
         )));
     }

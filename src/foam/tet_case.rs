@@ -6,6 +6,7 @@ use std::path::Path;
 
 use crate::geom::Axis;
 use crate::image::voxel::PoreMask;
+use crate::mesh::clean::{clean, CleanOptions, CleanReport};
 use crate::mesh::gmsh::{geo_script, geo_script_keep_triangles, GmshOptions};
 use crate::mesh::stl::write_ascii_solids;
 use crate::mesh::surface::{Surface, SurfaceCheck, SurfaceError, SurfaceOptions, SurfaceTag};
@@ -35,6 +36,12 @@ pub struct TetMesh {
     /// only smoothing gmsh 4.8 was seen to mesh; an unsmoothed surface failed).
     pub smoothing_sigma: f64,
     pub gmsh: GmshOptions,
+    /// Marching-cubes vertices kept at least this many voxel edges from the grid points (see
+    /// `mesh::grid_clearance`): no vertex clusters, so no needles. Default 0.1.
+    pub grid_clearance: f64,
+    /// Collapse the marching-cubes slivers before gmsh (see `mesh::clean`); None hands gmsh the
+    /// raw marching-cubes triangles. Default: the default cleaning.
+    pub clean: Option<CleanOptions>,
     /// When gmsh cannot remesh the surface, mesh inside its triangles as they are. Default
     /// false: on the one image where it was needed (Berea 40³) the result meshed but simpleFoam
     /// diverged on it (max non-orthogonality 88°), also with limited non-orthogonal correction,
@@ -47,7 +54,9 @@ impl Default for TetMesh {
         TetMesh {
             smoothing_sigma: 1.0,
             gmsh: GmshOptions::default(),
-            keep_surface_fallback: false,
+            grid_clearance: 0.2,
+            clean: Some(CleanOptions::default()),
+            keep_surface_fallback: true,
         }
     }
 }
@@ -72,20 +81,30 @@ pub struct TetInputs {
     /// The fallback script, if enabled.
     pub geo_keep: Option<String>,
     pub check: SurfaceCheck,
+    /// What the sliver cleaning did, if it ran.
+    pub cleaned: Option<CleanReport>,
     /// The pore space meets a side face (there is a `sides` patch).
     pub has_sides: bool,
 }
 
 /// The surface and script of the gmsh route.
 pub fn tet_inputs(mask: &PoreMask, axis: Axis, tet: &TetMesh) -> Result<TetInputs, TetCaseError> {
-    let surface = Surface::extract(
+    let (surface, field) = Surface::extract_with_field(
         mask,
         axis,
         &SurfaceOptions {
             smoothing_sigma: tet.smoothing_sigma,
             flowing_only: true,
+            grid_clearance: tet.grid_clearance,
         },
     )?;
+    let (surface, cleaned) = match &tet.clean {
+        Some(opts) => {
+            let (s, report) = clean(&surface, &field, opts);
+            (s, Some((opts.clone(), report)))
+        }
+        None => (surface, None),
+    };
     let check = surface.check();
     if !check.is_closed_manifold() {
         return Err(TetCaseError::NotClosed(check));
@@ -97,7 +116,7 @@ pub fn tet_inputs(mask: &PoreMask, axis: Axis, tet: &TetMesh) -> Result<TetInput
         STL_FILE,
         mask.dims,
         axis,
-        tet.smoothing_sigma,
+        &surface_note(tet.smoothing_sigma, cleaned.as_ref()),
         mask.voxel_size,
         &tet.gmsh,
     );
@@ -122,8 +141,33 @@ pub fn tet_inputs(mask: &PoreMask, axis: Axis, tet: &TetMesh) -> Result<TetInput
         geo,
         geo_keep,
         check,
+        cleaned: cleaned.map(|(_, r)| r),
         has_sides: surface.tags.contains(&SurfaceTag::Side),
     })
+}
+
+/// How the STL was made, for the comments of the gmsh script.
+fn surface_note(sigma: f64, cleaned: Option<&(CleanOptions, CleanReport)>) -> String {
+    let mut s = format!(
+        "Pore/grain surface by marching cubes on the pore indicator smoothed with a Gaussian of\n\
+         sigma = {sigma} voxels (poretrap mesh::surface), one STL solid per boundary: inlet, outlet,\n\
+         sides, grains.\n"
+    );
+    match cleaned {
+        Some((o, r)) => s.push_str(&format!(
+            "Slivers collapsed before meshing (poretrap mesh::clean: half-edge collapses, grain walls\n\
+             within {} voxels of the marching-cubes level, box faces planar, edges <= {} voxels):\n\
+             {} -> {} triangles, smallest angle {:.3} -> {:.1} degrees.\n",
+            o.tolerance,
+            o.max_edge,
+            r.triangles_before,
+            r.triangles_after,
+            r.min_angle_before_deg,
+            r.min_angle_after_deg
+        )),
+        None => s.push_str("The marching-cubes triangles as they are (no sliver cleaning).\n"),
+    }
+    s
 }
 
 /// Allrun steps 1–2 of the voxel route.

@@ -151,6 +151,38 @@ pub fn decimate(
     f: &dyn Fn([f64; 3]) -> f64,
     options: &DecimateOptions,
 ) -> (TriangleSoup, DecimateReport) {
+    let within = |_: usize, p: [[f64; 3]; 3]| {
+        samples(p, options.sample_spacing, |x| f(x).abs() <= options.tolerance)
+    };
+    let rules = CollapseRules {
+        may_collapse: &|_, _| true,
+        keeps: &within,
+        angle_may_improve: false,
+    };
+    let (out, report, _) = decimate_with(soup, options, &rules);
+    (out, report)
+}
+
+/// What a caller adds to the built-in tests of a collapse (link condition, rim, flip and turn,
+/// smallest angle); `options.tolerance` and `sample_spacing` are not used by
+/// [`decimate_with`] itself, the caller's `keeps` does its own geometric test.
+pub struct CollapseRules<'a> {
+    /// May vertex u (removed) collapse into vertex v (kept)?
+    pub may_collapse: &'a dyn Fn(u32, u32) -> bool,
+    /// Is triangle `index` (of the input) acceptable at its new corner positions?
+    pub keeps: &'a dyn Fn(usize, [[f64; 3]; 3]) -> bool,
+    /// A new triangle below `min_angle_deg` is also accepted if its smallest angle does not
+    /// fall below its old one (so collapses can clear slivers they do not fully fix).
+    pub angle_may_improve: bool,
+}
+
+/// [`decimate`] with the caller's rules; also returns, for every output triangle, the index
+/// of the input triangle it is (triangles keep their identity through collapses).
+pub fn decimate_with(
+    soup: &TriangleSoup,
+    options: &DecimateOptions,
+    rules: &CollapseRules,
+) -> (TriangleSoup, DecimateReport, Vec<usize>) {
     let nv = soup.vertices.len();
     let pos = &soup.vertices;
     let mut tris: Vec<[u32; 3]> = soup.triangles.clone();
@@ -233,6 +265,7 @@ pub fn decimate(
             || locked[u]
             || vt[u].is_empty()
             || vt[v].is_empty()
+            || !(rules.may_collapse)(c.u, c.v)
         {
             continue;
         }
@@ -275,12 +308,13 @@ pub fn decimate(
             let n0 = cross(sub(old[1], old[0]), sub(old[2], old[0]));
             let n1 = cross(sub(new[1], new[0]), sub(new[2], new[0]));
             let (l0, l1) = (norm(n0), norm(n1));
+            let angle = min_angle_deg(new);
+            let angle_ok = angle >= options.min_angle_deg
+                || (rules.angle_may_improve && angle >= min_angle_deg(old));
             if l1 == 0.0
                 || dot(n0, n1) < cos_turn * l0 * l1
-                || min_angle_deg(new) < options.min_angle_deg
-                || !samples(new, options.sample_spacing, |x| {
-                    f(x).abs() <= options.tolerance
-                })
+                || !angle_ok
+                || !(rules.keeps)(t as usize, new)
             {
                 ok = false;
             }
@@ -331,10 +365,12 @@ pub fn decimate(
     // compact
     let mut new_id = vec![u32::MAX; nv];
     let mut out = TriangleSoup::default();
-    for (t, &a) in tris.iter().zip(&alive) {
+    let mut kept = Vec::new();
+    for (n, (t, &a)) in tris.iter().zip(&alive).enumerate() {
         if !a {
             continue;
         }
+        kept.push(n);
         let t = t.map(|w| {
             if new_id[w as usize] == u32::MAX {
                 new_id[w as usize] = out.vertices.len() as u32;
@@ -349,5 +385,5 @@ pub fn decimate(
         triangles_after: out.triangles.len(),
         collapses,
     };
-    (out, report)
+    (out, report, kept)
 }

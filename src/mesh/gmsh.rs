@@ -39,13 +39,13 @@ impl Default for GmshOptions {
 const FACE_SLAB: f64 = 1e-3;
 
 /// The `.geo` script meshing `stl_file` (voxel units, box [0, dims]) for flow along `axis`;
-/// the saved mesh is scaled by `voxel_size` (m), so it is in metres. `smoothing_sigma` is only
-/// quoted in the comments.
+/// the saved mesh is scaled by `voxel_size` (m), so it is in metres. `surface_note` says how
+/// the STL was made (comment lines without the leading `//`, quoted as they are).
 pub fn geo_script(
     stl_file: &str,
     dims: Dims,
     axis: Axis,
-    smoothing_sigma: f64,
+    surface_note: &str,
     voxel_size: f64,
     opts: &GmshOptions,
 ) -> String {
@@ -61,12 +61,10 @@ pub fn geo_script(
          Mesh.ScalingFactor = {voxel_size:e}; // m per voxel (the image)\n",
         env!("CARGO_PKG_VERSION")
     );
-    let _ = writeln!(
-        s,
-        "// Pore/grain surface by marching cubes on the pore indicator smoothed with a Gaussian of\n\
-         // sigma = {smoothing_sigma} voxels, one STL solid per boundary: inlet, outlet, sides, grains.\n\
-         Merge \"{stl_file}\";\n"
-    );
+    for line in surface_note.lines() {
+        let _ = writeln!(s, "// {line}");
+    }
+    let _ = writeln!(s, "Merge \"{stl_file}\";\n");
     let _ = writeln!(
         s,
         "// Split into patches where triangles meet at more than {angle} degrees, keep the solids'\n\
@@ -193,12 +191,12 @@ mod tests {
             "pore.stl",
             [10, 20, 30],
             Axis::Y,
-            1.0,
+            "Pore surface by marching cubes.\nOne STL solid per boundary.",
             5.345e-6,
             &GmshOptions::default(),
         );
         assert!(g.contains("Mesh.ScalingFactor = 5.345e-6;"));
-        assert!(g.contains("Merge \"pore.stl\";"));
+        assert!(g.contains("// Pore surface by marching cubes.\n// One STL solid per boundary.\nMerge \"pore.stl\";"));
         assert!(g.contains("ClassifySurfaces{30 * Pi / 180, 1, 1, Pi};"));
         assert!(g.contains(
             "inlet() = Surface In BoundingBox{-0.001, -0.001, -0.001, 10.001, 0.001, 30.001};"

@@ -17,9 +17,11 @@ use std::collections::HashMap;
 use crate::geom::{cross, dot, sub};
 use crate::geom::{volume, Axis, Dims};
 use crate::image::voxel::PoreMask;
+use crate::mesh::grid_clearance::clear_crossings;
 use crate::mesh::marching::{level_set, Field};
 use crate::mesh::smooth::gaussian;
 use crate::mesh::voxel_hex::{flowing_voxels, VoxelMeshError};
+use crate::mesh::wall_surface::trilinear;
 
 /// The level of the (smoothed) pore indicator that is the interface.
 const ISO: f64 = 0.5;
@@ -69,6 +71,9 @@ pub struct SurfaceOptions {
     /// Keep only the pore voxels face-connected to both the inlet and the outlet (the cells the
     /// voxel route meshes); otherwise every pore voxel. Default true.
     pub flowing_only: bool,
+    /// Smallest distance of a vertex from a grid point along its grid edge, in edge lengths
+    /// (see `grid_clearance`); 0 leaves the field as it is. Default 0.
+    pub grid_clearance: f64,
 }
 
 impl Default for SurfaceOptions {
@@ -76,6 +81,7 @@ impl Default for SurfaceOptions {
         SurfaceOptions {
             smoothing_sigma: 1.0,
             flowing_only: true,
+            grid_clearance: 0.0,
         }
     }
 }
@@ -87,6 +93,8 @@ pub enum SurfaceError {
     BadMask { len: usize, dims: Dims, need: usize },
     #[error("smoothing sigma must be a finite number >= 0 voxels, got {0}")]
     BadSigma(f64),
+    #[error("grid clearance must be a number in [0, 0.5) voxel edges, got {0}")]
+    BadClearance(f64),
     #[error(transparent)]
     Flow(#[from] VoxelMeshError),
     #[error("the pore space has no boundary (no pore voxel, or no solid and no box face)")]
@@ -96,6 +104,39 @@ pub enum SurfaceError {
          use a smaller smoothing sigma"
     )]
     FaceClosed { face: &'static str, sigma: f64 },
+}
+
+/// The (smoothed) pore indicator as marching cubes saw it: the voxel-centre values plus the pad
+/// layer beyond each box face (see the module notes), interpolated trilinearly. Its ½ level is
+/// the surface, grain walls and box faces alike; along every grid edge marching cubes' vertices
+/// lie on it exactly.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IndicatorField {
+    /// Values, x fastest, on dims + 2 points per axis; point (i, j, k) sits at (i − ½, j − ½, k − ½).
+    pub values: Vec<f64>,
+    pub dims: Dims,
+}
+
+impl IndicatorField {
+    /// The interpolated indicator at `x` (voxel units, origin at the image corner).
+    pub fn value(&self, x: [f64; 3]) -> f64 {
+        trilinear(&self.values, self.dims, x.map(|c| c + 1.0))
+    }
+
+    /// Approximate signed distance to the ½ level, voxels, positive in the pore: the first-order
+    /// (F − ½) / |∇F|, the gradient by central differences over ±¼ voxel, |∇F| held at least
+    /// 0.05 per voxel (far from the surface the value only needs to be large).
+    pub fn distance(&self, x: [f64; 3]) -> f64 {
+        let h = 0.25;
+        let g: [f64; 3] = std::array::from_fn(|d| {
+            let mut a = x;
+            let mut b = x;
+            a[d] += h;
+            b[d] -= h;
+            (self.value(a) - self.value(b)) / (2.0 * h)
+        });
+        (self.value(x) - ISO) / dot(g, g).sqrt().max(0.05)
+    }
 }
 
 /// A closed, oriented triangle surface of the pore space, in voxel units.
@@ -153,6 +194,16 @@ impl Surface {
         axis: Axis,
         options: &SurfaceOptions,
     ) -> Result<Surface, SurfaceError> {
+        Surface::extract_with_field(mask, axis, options).map(|(s, _)| s)
+    }
+
+    /// [`Surface::extract`], and the padded field it cut at ½ (the reference a cleaned or
+    /// decimated surface is held to).
+    pub fn extract_with_field(
+        mask: &PoreMask,
+        axis: Axis,
+        options: &SurfaceOptions,
+    ) -> Result<(Surface, IndicatorField), SurfaceError> {
         let dims = mask.dims;
         let need = volume(dims);
         if mask.pore.len() != need || need == 0 {
@@ -172,7 +223,16 @@ impl Surface {
             mask.pore.clone()
         };
         let indicator: Vec<f64> = keep.iter().map(|&p| if p { 1.0 } else { 0.0 }).collect();
-        let smooth = gaussian(&indicator, dims, sigma);
+        let clearance = options.grid_clearance;
+        if !(0.0..0.5).contains(&clearance) {
+            return Err(SurfaceError::BadClearance(clearance));
+        }
+        let mut smooth = gaussian(&indicator, dims, sigma);
+        if clearance > 0.0 {
+            // Inside the box only: the pad below is built from these values, so the crossings
+            // on the box faces stay exactly on them.
+            clear_crossings(&mut smooth, dims, ISO, clearance);
+        }
         let padded_dims = [dims[0] + 2, dims[1] + 2, dims[2] + 2];
         let mut padded = vec![0.0; volume(padded_dims)];
         for k in 0..padded_dims[2] {
@@ -220,7 +280,13 @@ impl Surface {
                 return Err(SurfaceError::FaceClosed { face, sigma });
             }
         }
-        Ok(s)
+        Ok((
+            s,
+            IndicatorField {
+                values: padded,
+                dims: padded_dims,
+            },
+        ))
     }
 
     /// Tag of a triangle from where its vertices lie.
@@ -499,6 +565,7 @@ mod tests {
         SurfaceOptions {
             smoothing_sigma: sigma,
             flowing_only: false,
+            ..SurfaceOptions::default()
         }
     }
 
@@ -556,6 +623,7 @@ mod tests {
                 &SurfaceOptions {
                     smoothing_sigma: sigma,
                     flowing_only: true,
+                    ..SurfaceOptions::default()
                 },
             )
             .unwrap();
@@ -616,6 +684,7 @@ mod tests {
                 &SurfaceOptions {
                     smoothing_sigma: sigma,
                     flowing_only: true,
+                    ..SurfaceOptions::default()
                 },
             )
             .unwrap();
@@ -683,6 +752,7 @@ mod tests {
             &SurfaceOptions {
                 smoothing_sigma: 3.0,
                 flowing_only: true,
+                ..SurfaceOptions::default()
             },
         )
         .unwrap_err();

@@ -37,15 +37,18 @@ pub struct TetMesh {
     pub smoothing_sigma: f64,
     pub gmsh: GmshOptions,
     /// Marching-cubes vertices kept at least this many voxel edges from the grid points (see
-    /// `mesh::grid_clearance`): no vertex clusters, so no needles. Default 0.1.
+    /// `mesh::grid_clearance`): no vertex clusters, so no needles. Default 0.2: smallest
+    /// triangle angle of a Berea 40³ crop's surface 0.009° without, 3.0° at 0.05, 6.0° at 0.1,
+    /// 12.2° at 0.2.
     pub grid_clearance: f64,
     /// Collapse the marching-cubes slivers before gmsh (see `mesh::clean`); None hands gmsh the
     /// raw marching-cubes triangles. Default: the default cleaning.
     pub clean: Option<CleanOptions>,
-    /// When gmsh cannot remesh the surface, mesh inside its triangles as they are. Default
-    /// false: on the one image where it was needed (Berea 40³) the result meshed but simpleFoam
-    /// diverged on it (max non-orthogonality 88°), also with limited non-orthogonal correction,
-    /// so the default is the clear gmsh error that points to the voxel route.
+    /// When gmsh cannot remesh the surface, mesh inside its triangles as they are
+    /// (`pore_keep_surface.geo`). Default true: on the raw marching-cubes triangles of a Berea
+    /// 40³ crop this gave max non-orthogonality 88° and simpleFoam diverged, but with the grid
+    /// clearance and the sliver cleaning checkMesh passes (69.8°) and it converges. If this
+    /// script fails too, the run stops with the gmsh error that points to the voxel route.
     pub keep_surface_fallback: bool,
 }
 
@@ -112,14 +115,8 @@ pub fn tet_inputs(mask: &PoreMask, axis: Axis, tet: &TetMesh) -> Result<TetInput
     let mut stl = Vec::new();
     // Writing into a Vec cannot fail.
     let _ = write_ascii_solids(&mut stl, &surface, 1.0);
-    let geo = geo_script(
-        STL_FILE,
-        mask.dims,
-        axis,
-        &surface_note(tet.smoothing_sigma, cleaned.as_ref()),
-        mask.voxel_size,
-        &tet.gmsh,
-    );
+    let note = surface_note(tet.smoothing_sigma, tet.grid_clearance, cleaned.as_ref());
+    let geo = geo_script(STL_FILE, mask.dims, axis, &note, mask.voxel_size, &tet.gmsh);
     let solids: Vec<&str> = SurfaceTag::ALL
         .iter()
         .filter(|t| surface.tags.contains(t))
@@ -130,7 +127,7 @@ pub fn tet_inputs(mask: &PoreMask, axis: Axis, tet: &TetMesh) -> Result<TetInput
             STL_FILE,
             mask.dims,
             axis,
-            tet.smoothing_sigma,
+            &note,
             mask.voxel_size,
             &solids,
             &tet.gmsh,
@@ -147,12 +144,22 @@ pub fn tet_inputs(mask: &PoreMask, axis: Axis, tet: &TetMesh) -> Result<TetInput
 }
 
 /// How the STL was made, for the comments of the gmsh script.
-fn surface_note(sigma: f64, cleaned: Option<&(CleanOptions, CleanReport)>) -> String {
+fn surface_note(
+    sigma: f64,
+    clearance: f64,
+    cleaned: Option<&(CleanOptions, CleanReport)>,
+) -> String {
     let mut s = format!(
         "Pore/grain surface by marching cubes on the pore indicator smoothed with a Gaussian of\n\
          sigma = {sigma} voxels (poretrap mesh::surface), one STL solid per boundary: inlet, outlet,\n\
          sides, grains.\n"
     );
+    if clearance > 0.0 {
+        s.push_str(&format!(
+            "Vertices kept {clearance} voxel edges or more from the grid points (mesh::grid_clearance):\n\
+             no vertex clusters at grid points, so no needle triangles.\n"
+        ));
+    }
     match cleaned {
         Some((o, r)) => s.push_str(&format!(
             "Slivers collapsed before meshing (poretrap mesh::clean: half-edge collapses, grain walls\n\

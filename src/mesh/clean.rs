@@ -19,7 +19,9 @@
 //!   `min_angle_deg` or no smaller than before the collapse.
 
 use crate::geom::{norm, sub};
-use crate::mesh::decimate::{decimate_with, min_angle_deg, samples, CollapseRules, DecimateOptions};
+use crate::mesh::decimate::{
+    decimate_with, min_angle_deg, samples, CollapseRules, DecimateOptions,
+};
 use crate::mesh::marching::TriangleSoup;
 use crate::mesh::surface::{IndicatorField, Surface, SurfaceTag};
 
@@ -104,13 +106,8 @@ pub fn clean(
         if surface.tags[t] != SurfaceTag::Wall {
             return true;
         }
-        let common = p
-            .iter()
-            .fold(u8::MAX, |m, &x| m & planes_of(x, dims));
-        common == 0
-            && samples(p, 0.25, |x| {
-                field.distance(x).abs() <= options.tolerance
-            })
+        let common = p.iter().fold(u8::MAX, |m, &x| m & planes_of(x, dims));
+        common == 0 && samples(p, 0.25, |x| field.distance(x).abs() <= options.tolerance)
     };
     let rules = CollapseRules {
         may_collapse: &may_collapse,
@@ -145,4 +142,98 @@ pub fn clean(
         min_angle_after_deg: smallest_angle(&cleaned),
     };
     (cleaned, report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::Axis;
+    use crate::image::synthetic::{random_sphere_pack, RadiusDistribution};
+    use crate::mesh::surface::SurfaceOptions;
+
+    /// A random pack of spheres (r = 3..5 voxels) in a 30³ box, flow along z: the cleaned
+    /// surface is still closed, manifold and one shell; its smallest angle does not fall; the
+    /// box faces keep their exact areas and planes, so the tags still follow from position;
+    /// the enclosed volume moves by less than the wall area times the tolerance; every new
+    /// wall triangle lies within 1.5× the tolerance of the ½ level (sampled 2.5× finer than the
+    /// collapse test); the needles of the plain marching-cubes surface are gone.
+    #[test]
+    fn cleaned_pack_surface_stays_closed_on_its_level_and_keeps_the_box() {
+        let pack = random_sphere_pack(
+            [30, 30, 30],
+            1e-6,
+            0.3,
+            RadiusDistribution::Uniform { min: 3.0, max: 5.0 },
+            7,
+        )
+        .unwrap();
+        let needles = Surface::extract(&pack.mask, Axis::Z, &SurfaceOptions::default())
+            .unwrap()
+            .check()
+            .min_angle_deg;
+        let cleared = SurfaceOptions {
+            grid_clearance: 0.2,
+            ..SurfaceOptions::default()
+        };
+        let (raw, field) = Surface::extract_with_field(&pack.mask, Axis::Z, &cleared).unwrap();
+        let opts = CleanOptions::default();
+        let (s, rep) = clean(&raw, &field, &opts);
+        let (c0, c1) = (raw.check(), s.check());
+        println!("{rep:?}\n{c0:?}\n{c1:?}");
+        assert!(c1.is_closed_manifold(), "{c1:?}");
+        assert_eq!((c1.shells, c1.degenerate_triangles), (c0.shells, 0));
+        assert!(rep.collapses > 0 && rep.triangles_after < rep.triangles_before);
+        assert_eq!(
+            rep.triangles_before - rep.triangles_after,
+            2 * rep.collapses
+        );
+        assert!(rep.min_angle_after_deg >= rep.min_angle_before_deg);
+        // Marching cubes as it is makes needles; kept off the grid points it does not, and
+        // the collapses remove a third or more of the triangles under 20°.
+        assert!(needles < 0.1, "{needles}");
+        assert!(c0.min_angle_deg > 10.0, "{c0:?}");
+        let thin = |x: &Surface| {
+            x.triangles
+                .iter()
+                .filter(|t| min_angle_deg(t.map(|v| x.vertices[v as usize])) < 20.0)
+                .count()
+        };
+        assert!(3 * thin(&s) < 2 * thin(&raw), "{} {}", thin(&raw), thin(&s));
+        let before: std::collections::HashSet<[[u64; 3]; 3]> = raw
+            .triangles
+            .iter()
+            .map(|t| t.map(|v| raw.vertices[v as usize].map(f64::to_bits)))
+            .collect();
+        for tag in [SurfaceTag::Inlet, SurfaceTag::Outlet, SurfaceTag::Side] {
+            let (a0, a1) = (raw.area_of(tag), s.area_of(tag));
+            assert!((a1 - a0).abs() < 1e-9 * a0, "{tag:?}: {a0} -> {a1}");
+        }
+        let mut worst = 0.0f64;
+        for (t, &g) in s.triangles.iter().zip(&s.tags) {
+            let p = t.map(|v| s.vertices[v as usize]);
+            let common = p.iter().fold(u8::MAX, |m, &x| m & planes_of(x, s.dims));
+            if g == SurfaceTag::Wall {
+                assert_eq!(common, 0, "a wall triangle in a box plane: {p:?}");
+                // Marching cubes' own chords are not held to the tolerance, only new triangles.
+                if !before.contains(&p.map(|x| x.map(f64::to_bits))) {
+                    samples(p, 0.1, |x| {
+                        worst = worst.max(field.distance(x).abs());
+                        true
+                    });
+                }
+            } else {
+                assert_ne!(common, 0, "{g:?} triangle off its face: {p:?}");
+            }
+        }
+        // Between the collapse test's samples (¼ voxel apart) the level can bend away a little.
+        println!("new wall triangles within {worst} voxels of the level");
+        assert!(worst <= 1.5 * opts.tolerance, "{worst}");
+        let bound = s.area_of(SurfaceTag::Wall) * opts.tolerance;
+        assert!(
+            (c1.volume - c0.volume).abs() < bound,
+            "{} {}",
+            c0.volume,
+            c1.volume
+        );
+    }
 }

@@ -152,7 +152,9 @@ pub fn decimate(
     options: &DecimateOptions,
 ) -> (TriangleSoup, DecimateReport) {
     let within = |_: usize, p: [[f64; 3]; 3]| {
-        samples(p, options.sample_spacing, |x| f(x).abs() <= options.tolerance)
+        samples(p, options.sample_spacing, |x| {
+            f(x).abs() <= options.tolerance
+        })
     };
     let rules = CollapseRules {
         may_collapse: &|_, _| true,

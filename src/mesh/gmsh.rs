@@ -137,18 +137,21 @@ pub fn geo_script(
     s
 }
 
-/// The fallback script: tetrahedra inside the marching-cubes triangles as they are, without
+/// The fallback script: tetrahedra inside the surface triangles as they are, without
 /// `ClassifySurfaces`/`CreateGeometry`. Each STL solid is one discrete surface, numbered in file
 /// order, so `solids` (the solid names in the order they were written) names the physical
 /// groups. Used when gmsh cannot parametrise the patches ("Wrong topology of boundary mesh for
-/// parametrization", seen on a 40³ Berea crop), when asked for; the tetrahedra near the walls
-/// inherit the shape of the marching-cubes triangles (on that crop: max non-orthogonality 88°,
-/// and simpleFoam diverged).
+/// parametrization": a patch whose boundary touches itself at a vertex, seen on every Berea
+/// crop tried). The tetrahedra next to the walls inherit the shape of the surface triangles: on
+/// the raw marching-cubes triangles of a 40³ Berea crop (angles down to 0.03°) checkMesh gave a
+/// max non-orthogonality of 88° and simpleFoam diverged; on the same surface with its vertices
+/// kept off the grid points and its slivers collapsed (smallest angle 12°) 69.8°, and it
+/// converged (BENCHMARKS.md).
 pub fn geo_script_keep_triangles(
     stl_file: &str,
     dims: Dims,
     axis: Axis,
-    smoothing_sigma: f64,
+    surface_note: &str,
     voxel_size: f64,
     solids: &[&str],
     opts: &GmshOptions,
@@ -156,23 +159,29 @@ pub fn geo_script_keep_triangles(
     let [nx, ny, nz] = dims;
     let mut s = format!(
         "// Tetrahedral mesh of the pore space of a {nx} x {ny} x {nz} voxel image, flow along {axis},\n\
-         // inside the marching-cubes surface as it is (fallback when the patches of pore.geo\n\
-         // cannot be reparametrised). Written by poretrap {};\n\
+         // inside the pore surface's triangles as they are (the fallback when the patches of\n\
+         // pore.geo cannot be reparametrised). Written by poretrap {};\n\
          // run: gmsh -3 -format msh22 -o pore.msh pore_keep_surface.geo\n\
-         Mesh.ScalingFactor = {voxel_size:e}; // m per voxel (the image)\n\n\
-         // Marching cubes on the pore indicator smoothed with sigma = {smoothing_sigma} voxels.\n\
-         Merge \"{stl_file}\";\n\n\
-         // Interior element size in voxels; the surface keeps its triangles.\n\
+         Mesh.ScalingFactor = {voxel_size:e}; // m per voxel (the image)\n\n",
+        env!("CARGO_PKG_VERSION"),
+    );
+    for line in surface_note.lines() {
+        let _ = writeln!(s, "// {line}");
+    }
+    let _ = write!(
+        s,
+        "Merge \"{stl_file}\";\n\n\
+         // Interior element size in voxels (about one image voxel at most); the surface keeps its\n\
+         // triangles, so the wall cells are as fine as the surface.\n\
          Mesh.MeshSizeMax = {};\n\
          Mesh.MeshSizeMin = {};\n\
+         // 3D Delaunay (gmsh default), then gmsh's own optimisation of poorly shaped tetrahedra.\n\
          Mesh.Algorithm3D = 1;\n\
          Mesh.Optimize = 1;\n\n\
          Surface Loop(1) = Surface{{:}};\n\
          Volume(1) = {{1}};\n\n\
          // One discrete surface per STL solid, numbered in the order of the file.\n",
-        env!("CARGO_PKG_VERSION"),
-        opts.max_element_size,
-        opts.min_element_size
+        opts.max_element_size, opts.min_element_size
     );
     for (n, name) in solids.iter().enumerate() {
         let _ = writeln!(s, "Physical Surface(\"{name}\") = {{{}}};", n + 1);
@@ -211,12 +220,13 @@ mod tests {
             "pore.stl",
             [10, 20, 30],
             Axis::Y,
-            1.0,
+            "Surface.",
             5.345e-6,
             &["inlet", "outlet", "grains"],
             &GmshOptions::default(),
         );
         assert!(!k.contains("ClassifySurfaces") && !k.contains("CreateGeometry"));
+        assert!(k.contains("// Surface.\nMerge \"pore.stl\";"));
         assert!(k.contains("Physical Surface(\"outlet\") = {2};"));
         assert!(k.contains("Physical Surface(\"grains\") = {3};"));
     }

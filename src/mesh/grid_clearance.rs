@@ -104,7 +104,7 @@ mod tests {
         let before = f.clone();
         let delta = 0.1;
         let passes = clear_crossings(&mut f, dims, 0.5, delta);
-        assert!(passes >= 2 && passes < 50, "{passes}");
+        assert!((2..50).contains(&passes), "{passes}");
         for m in 0..n {
             assert_eq!(f[m] > 0.5, before[m] > 0.5, "point {m} changed side");
             assert!((f[m] - 0.5).abs() >= (before[m] - 0.5).abs());
@@ -118,7 +118,10 @@ mod tests {
                 let o = crate::geom::linear(dims, q[0], q[1], q[2]);
                 if (f[m] > 0.5) != (f[o] > 0.5) {
                     let t = (f[m] - 0.5) / (f[m] - f[o]);
-                    assert!(t >= delta - 1e-12 && t <= 1.0 - delta + 1e-12, "{t} at {p:?}");
+                    assert!(
+                        t >= delta - 1e-12 && t <= 1.0 - delta + 1e-12,
+                        "{t} at {p:?}"
+                    );
                 }
             }
         }

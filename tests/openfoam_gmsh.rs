@@ -133,9 +133,11 @@ fn gmsh_route_is_close_to_the_voxel_route_on_an_sc_cell() {
     assert_eq!(tet.gmsh_script.as_deref(), Some("pore.geo"));
 }
 
-/// The unsmoothed (binary) marching-cubes surface of an SC cell (fallback off, the default):
-/// gmsh 4.8 fails on it ("Wrong topology of boundary mesh for parametrization"). The error names the step, shows
-/// gmsh's log and suggests the voxel route; the case stays.
+/// The unsmoothed (binary) marching-cubes surface of an SC cell as marching cubes makes it (no
+/// grid clearance, no sliver cleaning, no keep-the-triangles fallback): gmsh 4.8 fails on it
+/// ("Wrong topology of boundary mesh for parametrization"). The error names the step, shows
+/// gmsh's log and suggests the voxel route; the case stays. (With the default clearance and
+/// cleaning gmsh meshes this surface.)
 #[test]
 fn a_surface_gmsh_cannot_mesh_names_the_step_and_suggests_voxels() {
     let Some(foam) = tools("gmsh_failure") else {
@@ -144,6 +146,8 @@ fn a_surface_gmsh_cannot_mesh_names_the_step_and_suggests_voxels() {
     let sc = sphere_array(Lattice::SimpleCubic, 0.125, 16, 1, 10e-6).unwrap();
     let binary = TetMesh {
         smoothing_sigma: 0.0,
+        grid_clearance: 0.0,
+        clean: None,
         keep_surface_fallback: false,
         ..TetMesh::default()
     };

@@ -11,8 +11,9 @@
 #   sizes: voxels per simple-cubic cell side (default 40; one SC c = 0.216 cell at 80 takes ~30 min
 #   of simpleFoam on this 2-core machine); BEREA_SIZES: sides of centred sub-volumes of the
 #   Berea 200³ crop (40 is centred at 80, as in earlier tables).
-# GMSH=1 adds OpenFOAM's gmsh (tetrahedral) route on the same geometry: its mesh cells,
-# wall time, k and its bias against the voxel route (k_gmsh / k_openfoam - 1).
+# GMSH=1 adds OpenFOAM's gmsh (tetrahedral) route on the same geometry: its mesh cells, the
+# script that meshed (pore.geo, or pore_keep_surface.geo when gmsh could not reparametrise the
+# surface), wall time, k and its bias against the voxel route (k_gmsh / k_openfoam - 1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 sizes=("${@:-40}")
@@ -79,7 +80,8 @@ run_scene() {
     tg=$(python3 -c "import sys,time; print(time.time() - float(sys.argv[1]))" "$s")
     kg=$(field "$dir/gmsh-1/results.json" "r['permeability']['k_m2']")
     tets=$(field "$dir/gmsh-1/results.json" "r['flow'][0]['mesh']['check_mesh']['cells']")
-    gmsh_cols=$(python3 -c "import sys; t,tg,kg,kf=sys.argv[1:]; tg,kg,kf=map(float,(tg,kg,kf)); print(f' {t:>9} {tg:10.2f} {kg:13.6e} {100*(kg/kf-1):+8.3f}%')" "$tets" "$tg" "$kg" "$kf")
+    script=$(field "$dir/gmsh-1/results.json" "r['flow'][0]['mesh']['gmsh_script']")
+    gmsh_cols=$(python3 -c "import sys; t,s,tg,kg,kf=sys.argv[1:]; tg,kg,kf=map(float,(tg,kg,kf)); print(f' {t:>9} {s:>22} {tg:10.2f} {kg:13.6e} {100*(kg/kf-1):+8.3f}%')" "$tets" "$script" "$tg" "$kg" "$kf")
   fi
   python3 -c "import sys; n,c,tn,tf,hn,hf,kn,kf=sys.argv[1:]; tn,tf,hn,hf,kn,kf=map(float,(tn,tf,hn,hf,kn,kf)); print(f'{n:<26} {c:>9} {tn:9.3f} {tf:9.2f} {tf/tn:7.1f} {hn:9.3f} {hf:9.2f} {hf/hn:7.1f} {kn:12.5e} {kf:12.5e} {100*(kn/kf-1):+7.2f}%', end='')" \
     "$name" "$cells" "$tn" "$tf" "$hn" "$hf" "$kn" "$kf"
@@ -89,7 +91,7 @@ run_scene() {
 printf '%-26s %9s %9s %9s %7s %9s %9s %7s %12s %12s %8s' geometry cells run_nat_s run_of_s \
   ratio k05_nat_s k05_of_s ratio k_native_m2 k_openfoam_m2 diff
 if [ "${GMSH:-0}" = 1 ]; then
-  printf ' %9s %10s %13s %9s' tets gmsh_s k_gmsh_m2 gmsh_bias
+  printf ' %9s %22s %10s %13s %9s' tets gmsh_script gmsh_s k_gmsh_m2 gmsh_bias
 fi
 echo
 for n in "${sizes[@]}"; do

@@ -719,6 +719,19 @@ mod tests {
             e.to_string(),
             "the pore space has no voxel on the inlet face (x = 0)"
         );
+        let e = Surface::extract(
+            &m,
+            Axis::X,
+            &SurfaceOptions {
+                grid_clearance: 0.5,
+                ..all_pores(1.0)
+            },
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "grid clearance must be a number in [0, 0.5) voxel edges, got 0.5"
+        );
         let e = Surface::extract(&m, Axis::X, &all_pores(-1.0)).unwrap_err();
         assert_eq!(
             e.to_string(),

@@ -7,7 +7,6 @@ pub mod deviation;
 pub mod gmsh;
 pub mod grid_clearance;
 pub mod marching;
-pub mod smooth;
 pub mod stl;
 pub mod surface;
 pub mod voxel_hex;

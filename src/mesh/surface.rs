@@ -16,10 +16,10 @@ use std::collections::HashMap;
 
 use crate::geom::{cross, dot, sub};
 use crate::geom::{volume, Axis, Dims};
+use crate::image::smooth::gaussian;
 use crate::image::voxel::PoreMask;
 use crate::mesh::grid_clearance::clear_crossings;
 use crate::mesh::marching::{level_set, Field};
-use crate::mesh::smooth::gaussian;
 use crate::mesh::voxel_hex::{flowing_voxels, VoxelMeshError};
 use crate::mesh::wall_surface::trilinear;
 

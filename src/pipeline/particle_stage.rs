@@ -15,10 +15,10 @@ use crate::coupling::native::{NativeFlow, NativeParticles};
 use crate::coupling::openfoam::{FoamSolveRecord, OpenfoamFlow};
 use crate::coupling::run::{run_loop_from, AtBoundary, IntervalRecord, LoopState, Schedule};
 use crate::coupling::{FlowSolver, ParticleSolver, ParticleWork};
-use crate::geom::Axis;
+use crate::geom::{volume, Axis};
 use crate::image::voxel::PoreMask;
 use crate::liggghts::{ExchangeStats, LiggghtsParticles, LiggghtsSetup};
-use crate::native::dem::{EventKind, Mechanism, ParticleEvent};
+use crate::native::dem::{wall_refinement, EventKind, Mechanism, ParticleEvent};
 use crate::post::records::FateRecord;
 use crate::post::sample::SampleInfo;
 use crate::progress::Stage;
@@ -33,6 +33,8 @@ pub struct WorkReport {
     #[serde(flatten)]
     pub work: ParticleWork,
     pub particle_steps_per_s_per_thread: f64,
+    /// The particles' walls were on a grid this many times finer than the image.
+    pub wall_refine: usize,
 }
 
 /// Everything the particle stage hands back to the run.
@@ -66,6 +68,13 @@ pub fn run_particles(
     let cases_dir = &out.join("cases");
     let native_pair = flow_plan.solver == FlowSolverKind::Native
         && particles.solver == ParticleSolverKind::Native;
+    if flow_plan.refine > 1 {
+        // the manifest refuses this with the same reason; a plan built in code is held to it too
+        bail!(
+            "flow.refine: {} is for flow-only runs; the particle stage works on the image grid",
+            flow_plan.refine
+        );
+    }
     if checkpoints.resume && !native_pair {
         bail!("--resume: checkpoints are written by native flow + native particle runs only");
     }
@@ -117,6 +126,10 @@ pub fn run_particles(
         duration,
         flow_update: particles.flow_update,
         pore_volume_time,
+        wall_refine: particles.wall_refine.unwrap_or_else(|| {
+            let (d_min, _) = particles.dem.diameter.range();
+            wall_refinement(fluid.voxel_size, 0.5 * d_min, volume(fluid.dims))
+        }),
     };
     let mut native: Option<NativeParticles> = None;
     let mut external: Option<LiggghtsParticles> = None;
@@ -206,7 +219,7 @@ pub fn run_particles(
         None => None,
     };
     let clean_flow = match (&native_flow, &foam_flow) {
-        (Some(n), _) => n.clean_field().map(outcome_of_native),
+        (Some(n), _) => n.clean_field().map(|f| outcome_of_native(f, 1)),
         (None, Some(f)) => f.first_solve().map(outcome_of_openfoam),
         (None, None) => None,
     }
@@ -228,6 +241,7 @@ pub fn run_particles(
     let work = WorkReport {
         work: run.particle_work,
         particle_steps_per_s_per_thread: run.particle_work.steps_per_s_per_thread(),
+        wall_refine: schedule.wall_refine,
     };
     Ok(ParticleOutcome {
         clean_flow,

@@ -49,6 +49,8 @@ pub struct ParticlePlan {
     pub interval: Option<f64>,
     /// Retained volume / pore volume between flow re-solves.
     pub flow_update: f64,
+    /// Refinement of the particles' wall grid (None: `native::dem::wall_refinement`'s rule).
+    pub wall_refine: Option<usize>,
 }
 
 pub use crate::liggghts::deck::WallMesh;
@@ -111,6 +113,9 @@ pub struct FlowPlan {
     pub openfoam_dir: Option<PathBuf>,
     /// OpenFOAM's mesh of the pore space.
     pub mesh: FlowMeshKind,
+    /// Flow cells per voxel edge (>= 1): each voxel is split into refine³ cells of the flow
+    /// grid (flow-only runs; the native solver and OpenFOAM's voxel mesh).
+    pub refine: usize,
 }
 
 /// How OpenFOAM's mesh is made.

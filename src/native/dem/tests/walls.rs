@@ -131,3 +131,50 @@ fn a_particle_touching_a_smooth_grain_is_seen_touching_it_in_every_direction() {
         "the 48-probe shell found every contact: the test shows nothing"
     );
 }
+
+#[test]
+fn a_particle_in_a_throat_between_grains_is_strained_on_smooth_walls() {
+    // The SC array of the LIGGGHTS comparison (3 cells of 16 voxels of 2 µm, solid fraction
+    // 0.3), walls refined 2× (the default for 8 µm particles): a particle of that run, held in
+    // the first throat. The disk one radius ahead has a point with φ ≥ a, so with that disk
+    // alone (the old rule) the particle was called deposition; nearer, in the throat, no point
+    // of the disk is that far from the grains.
+    use crate::image::synthetic::{sphere_array, Lattice};
+    let h = 2e-6;
+    let mask = sphere_array(Lattice::SimpleCubic, 0.3, 16, 3, h)
+        .unwrap()
+        .mask;
+    let walls = WallField::from_mask_refined(&mask, Axis::X, 2).unwrap();
+    let a = 4e-6;
+    let x = [
+        8.448493286901518e-6,
+        4.862403613218968e-5,
+        3.247881061858118e-5,
+    ];
+    let phi = walls.distance_and_normal(x).0;
+    assert!(
+        (phi / a - 1.0).abs() < 0.02,
+        "touching: phi/a = {}",
+        phi / a
+    );
+    let disk = |ahead: f64| {
+        let c = [x[0] + ahead * a, x[1], x[2]];
+        let mut widest = walls.distance_and_normal(c).0;
+        for ri in 1..=9 {
+            let r = 1.5 * a * ri as f64 / 9.0;
+            for k in 0..16 {
+                let (s, co) = (std::f64::consts::PI * k as f64 / 8.0).sin_cos();
+                widest = widest.max(
+                    walls
+                        .distance_and_normal([c[0], c[1] + r * co, c[2] + r * s])
+                        .0,
+                );
+            }
+        }
+        widest
+    };
+    assert!(disk(1.0) >= a, "one radius ahead {} < a", disk(1.0) / a);
+    let clearance = downstream_clearance(&walls, x, a, [1.0, 0.0, 0.0]);
+    assert!(clearance < a, "clearance {} a", clearance / a);
+    assert!((clearance - disk(0.5).min(disk(1.5)).min(disk(2.0)).min(disk(1.0))).abs() < 1e-15);
+}

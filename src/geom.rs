@@ -72,6 +72,12 @@ pub fn volume(dims: Dims) -> usize {
 /// A 3-vector of f64 (positions in m, velocities in m/s, ...).
 pub type Vec3 = [f64; 3];
 
+/// a + b for 3-vectors.
+#[inline(always)]
+pub fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
 /// a − b for 3-vectors.
 #[inline(always)]
 pub fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {

@@ -36,6 +36,7 @@ use super::params::{CaptureParams, DemParams};
 use super::state::Mechanism;
 use super::walls::WallField;
 use super::FluidVelocity;
+use crate::geom::{add, cross, dot, norm, scale, sub, unit};
 use std::sync::OnceLock;
 
 /// `n` near-uniform unit directions (Fibonacci sphere).
@@ -67,8 +68,7 @@ pub fn contact_directions() -> &'static [[f64; 3]] {
 pub fn wall_contact_normals(walls: &WallField, x: [f64; 3], a: f64, tol: f64) -> Vec<[f64; 3]> {
     let mut out = Vec::new();
     for d in contact_directions() {
-        let p = [x[0] + a * d[0], x[1] + a * d[1], x[2] + a * d[2]];
-        let (phi, n) = walls.distance_and_normal(p);
+        let (phi, n) = walls.distance_and_normal(add(x, scale(*d, a)));
         if phi < tol * a && n != [0.0; 3] {
             out.push(n);
         }
@@ -77,63 +77,45 @@ pub fn wall_contact_normals(walls: &WallField, x: [f64; 3], a: f64, tol: f64) ->
 }
 
 fn has_opposed(a: &[[f64; 3]], b: &[[f64; 3]], cos: f64) -> bool {
-    a.iter().any(|n1| {
-        b.iter()
-            .any(|n2| n1[0] * n2[0] + n1[1] * n2[1] + n1[2] * n2[2] < cos)
-    })
+    a.iter().any(|n1| b.iter().any(|n2| dot(*n1, *n2) < cos))
 }
 
 /// The narrowest passage ahead: over disks of radius 1.5 a perpendicular to `dir`, centred ½,
-/// 1, 1½ and 2 radii ahead of `x` (9 radii × 16 angles + centre each), the smallest of their
-/// largest φ, m. `dir` need not be normalised; zero gives +∞.
+/// 1, 1½ and 2 radii ahead of `x`, the smallest [`clearance_disk`], m. `dir` need not be
+/// normalised; zero gives +∞.
 pub fn downstream_clearance(walls: &WallField, x: [f64; 3], a: f64, dir: [f64; 3]) -> f64 {
-    let n = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
-    if n == 0.0 {
+    [0.5, 1.0, 1.5, 2.0]
+        .into_iter()
+        .map(|ahead| clearance_disk(walls, x, a, dir, ahead))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Largest φ over a disk of radius 1.5 a perpendicular to `dir`, centred `ahead` radii ahead
+/// of `x` (9 radii × 16 angles + centre), m. `dir` need not be normalised; zero gives +∞.
+pub fn clearance_disk(walls: &WallField, x: [f64; 3], a: f64, dir: [f64; 3], ahead: f64) -> f64 {
+    if norm(dir) == 0.0 {
         return f64::INFINITY;
     }
-    let d = [dir[0] / n, dir[1] / n, dir[2] / n];
+    let d = unit(dir);
     // two unit vectors perpendicular to d
     let t = if d[0].abs() < 0.9 {
         [1.0, 0.0, 0.0]
     } else {
         [0.0, 1.0, 0.0]
     };
-    let mut e1 = [
-        d[1] * t[2] - d[2] * t[1],
-        d[2] * t[0] - d[0] * t[2],
-        d[0] * t[1] - d[1] * t[0],
-    ];
-    let l = (e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]).sqrt();
-    e1 = [e1[0] / l, e1[1] / l, e1[2] / l];
-    let e2 = [
-        d[1] * e1[2] - d[2] * e1[1],
-        d[2] * e1[0] - d[0] * e1[2],
-        d[0] * e1[1] - d[1] * e1[0],
-    ];
-    let mut narrowest = f64::INFINITY;
-    for ahead in [0.5, 1.0, 1.5, 2.0] {
-        let c = [
-            x[0] + ahead * a * d[0],
-            x[1] + ahead * a * d[1],
-            x[2] + ahead * a * d[2],
-        ];
-        let mut widest = walls.distance_and_normal(c).0;
-        for ri in 1..=9 {
-            let r = 1.5 * a * ri as f64 / 9.0;
-            for k in 0..16 {
-                let th = std::f64::consts::PI * k as f64 / 8.0;
-                let (s, co) = th.sin_cos();
-                let p = [
-                    c[0] + r * (co * e1[0] + s * e2[0]),
-                    c[1] + r * (co * e1[1] + s * e2[1]),
-                    c[2] + r * (co * e1[2] + s * e2[2]),
-                ];
-                widest = widest.max(walls.distance_and_normal(p).0);
-            }
+    let e1 = unit(cross(d, t));
+    let e2 = cross(d, e1);
+    let c = add(x, scale(d, ahead * a));
+    let mut widest = walls.distance_and_normal(c).0;
+    for ri in 1..=9 {
+        let r = 1.5 * a * ri as f64 / 9.0;
+        for k in 0..16 {
+            let (s, co) = (std::f64::consts::PI * k as f64 / 8.0).sin_cos();
+            let p = add(c, scale(add(scale(e1, co), scale(e2, s)), r));
+            widest = widest.max(walls.distance_and_normal(p).0);
         }
-        narrowest = narrowest.min(widest);
     }
-    narrowest
+    widest
 }
 
 /// Mechanism from the wall normals, the particle-contact normals and whether the passage ahead
@@ -209,7 +191,6 @@ pub fn assess(
     slow_time: &mut f64,
     slow_partners: impl Iterator<Item = ([f64; 3], f64)>,
 ) -> Option<Mechanism> {
-    let norm = |a: [f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
     if !probe.touching || !p.capture.enabled {
         *slow_time = 0.0;
         return None;
@@ -238,7 +219,7 @@ pub fn assess(
     let wall = wall_contact_normals(walls, probe.x, a, tol);
     let mut parts = Vec::new();
     for (y, b) in slow_partners {
-        let d = [probe.x[0] - y[0], probe.x[1] - y[1], probe.x[2] - y[2]];
+        let d = sub(probe.x, y);
         let dist = norm(d);
         if dist > 0.0 && dist - a - b < tol * a {
             parts.push([d[0] / dist, d[1] / dist, d[2] / dist]);

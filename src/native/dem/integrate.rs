@@ -10,7 +10,7 @@ use super::state::{Mechanism, Spring, WALL};
 use super::stepsize::wall_contact_step;
 use super::walls::WallField;
 use super::FluidVelocity;
-pub(super) use crate::geom::{cross, dot, norm};
+pub(super) use crate::geom::{cross, dot, norm, sub};
 use std::f64::consts::PI;
 
 /// Read-only view of all particles during one (sub-)step.
@@ -415,11 +415,7 @@ pub(super) fn solo_steps(env: &Env, b: &Bodies, w: &mut Work, nbrs: &[u32], h_to
         let mut approach = 0f64.max(-dot(w.v, nw)).max(-dot(w0, nw));
         for &j in nbrs {
             let j = j as usize;
-            let d = [
-                w.x[0] - b.pos[j][0],
-                w.x[1] - b.pos[j][1],
-                w.x[2] - b.pos[j][2],
-            ];
+            let d = sub(w.x, b.pos[j]);
             let dist = norm(d);
             let g = dist - a - b.radius[j];
             if g < gap {

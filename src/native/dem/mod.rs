@@ -39,8 +39,8 @@ mod tests;
 mod walls;
 
 pub use capture::{
-    approach_flow, assess, classify, downstream_clearance, probe_directions, released,
-    wall_contact_normals, CaptureProbe,
+    approach_flow, assess, classify, clearance_disk, downstream_clearance, probe_directions,
+    released, wall_contact_normals, CaptureProbe,
 };
 pub use cells::CellList;
 pub use contact::{
@@ -56,7 +56,7 @@ pub use rolling::{steady_glide, Glide};
 pub use scene::{scene_numbers, Choice, SceneInputs, SceneNumbers};
 pub use state::{EventKind, Mechanism, ParticleEvent, ParticleSet, ParticleState, Spring, WALL};
 pub use step::{Dem, StepStats};
-pub use walls::{wall_refinement, WallField, MAX_WALL_VOXELS, WALL_SMOOTHING_VOXELS};
+pub use walls::{wall_refinement, WallField};
 
 /// Fluid velocity field the particles move in (the flow solver's result, or an analytic field).
 pub trait FluidVelocity: Sync {

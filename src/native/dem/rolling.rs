@@ -26,7 +26,7 @@
 //! friction force, so a return to resolved steps continues without a jolt.
 
 use super::contact::{static_overlap, tangential_stiffness};
-use super::integrate::{dot, drift, faxen, norm, Bodies, Env, Work};
+use super::integrate::{dot, drift, faxen, norm, sub, Bodies, Env, Work};
 use super::params::DemParams;
 use super::state::{Spring, WALL};
 use std::f64::consts::PI;
@@ -190,11 +190,7 @@ pub(super) fn glide_plan(
     let mut h = max_h.min(GLIDE_LENGTH * env.walls.voxel_size.min(a) / speed.max(1e-300));
     for &j in nbrs {
         let j = j as usize;
-        let d = [
-            w.x[0] - b.pos[j][0],
-            w.x[1] - b.pos[j][1],
-            w.x[2] - b.pos[j][2],
-        ];
+        let d = sub(w.x, b.pos[j]);
         let gap = norm(d) - a - b.radius[j];
         if gap <= 0.0 {
             return None;

@@ -3,7 +3,7 @@
 //! collision at the current approach speed, and never go below δt or above 32 δt.
 
 use super::contact;
-use super::integrate::{dot, mass, norm, Bodies, Env, Work};
+use super::integrate::{dot, mass, norm, sub, Bodies, Env, Work};
 use super::params::ContactModel;
 
 /// Phase advance per step of an enduring wall contact, rad (≥ 30 steps per contact period).
@@ -49,11 +49,7 @@ fn surroundings(b: &Bodies, w: &Work, nbrs: &[u32], wall: (f64, [f64; 3])) -> Su
     };
     for &j in nbrs {
         let j = j as usize;
-        let d = [
-            w.x[0] - b.pos[j][0],
-            w.x[1] - b.pos[j][1],
-            w.x[2] - b.pos[j][2],
-        ];
+        let d = sub(w.x, b.pos[j]);
         let gap = norm(d) - a - b.radius[j];
         if gap < 0.0 {
             s.contacts += 1;

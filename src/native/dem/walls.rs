@@ -18,7 +18,7 @@
 //! sphere of radius a with the wall is a − φ(centre).
 
 use super::error::DemError;
-use crate::geom::{linear, volume, Axis, Dims};
+use crate::geom::{linear, Axis, Dims};
 use crate::image::distance::{signed_solid_distance, Outside};
 use crate::image::smooth::smoothed_refinement;
 use crate::image::voxel::PoreMask;
@@ -84,7 +84,6 @@ impl WallField {
                 "no pore is left after smoothing the walls (sigma {WALL_SMOOTHING_VOXELS} voxel)"
             )));
         }
-        debug_assert_eq!(volume(fine.dims), volume(mask.dims) * refine.pow(3));
         let mut closed = [true; 3];
         closed[open_axis.index()] = false;
         Self::build(&fine, closed)

@@ -157,22 +157,7 @@ fn a_particle_in_a_throat_between_grains_is_strained_on_smooth_walls() {
         "touching: phi/a = {}",
         phi / a
     );
-    let disk = |ahead: f64| {
-        let c = [x[0] + ahead * a, x[1], x[2]];
-        let mut widest = walls.distance_and_normal(c).0;
-        for ri in 1..=9 {
-            let r = 1.5 * a * ri as f64 / 9.0;
-            for k in 0..16 {
-                let (s, co) = (std::f64::consts::PI * k as f64 / 8.0).sin_cos();
-                widest = widest.max(
-                    walls
-                        .distance_and_normal([c[0], c[1] + r * co, c[2] + r * s])
-                        .0,
-                );
-            }
-        }
-        widest
-    };
+    let disk = |ahead: f64| clearance_disk(&walls, x, a, [1.0, 0.0, 0.0], ahead);
     assert!(disk(1.0) >= a, "one radius ahead {} < a", disk(1.0) / a);
     let clearance = downstream_clearance(&walls, x, a, [1.0, 0.0, 0.0]);
     assert!(clearance < a, "clearance {} a", clearance / a);

@@ -152,3 +152,48 @@ fn a_coupled_openfoam_run_warm_starts_its_re_solves() {
     let listed: Vec<f64> = ks.iter().map(|k| k.parse().unwrap()).collect();
     assert_eq!(listed, solved);
 }
+
+/// `flow.max_iterations` caps simpleFoam too (the controlDict's endTime): a run that reaches it
+/// before the flow rate stagnates fails with the native solver's wording, writes no results and
+/// keeps the case.
+#[test]
+fn an_openfoam_run_stopped_by_max_iterations_is_an_error_not_a_result() {
+    if poretrap::proc::probe::find_on_path("simpleFoam", None).is_none() {
+        println!("skipping: simpleFoam not on PATH (apt-get install openfoam)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (ok, log) = poretrap_parts(
+        d,
+        &[
+            "generate",
+            "sc-array",
+            "--solid-fraction",
+            "0.125",
+            "--cell-voxels",
+            "12",
+            "--voxel-size",
+            "10 um",
+            "--out",
+            "sc.mhd",
+        ],
+    );
+    assert!(ok, "{log}");
+    std::fs::write(
+        d.join("capped.yaml"),
+        "version: 1\nname: sc\nimage: { path: sc.mhd }\nflow:\n  solver: openfoam\n  sides: symmetry\n  max_iterations: 7\n",
+    )
+    .unwrap();
+    let (ok, log) = poretrap_parts(d, &["run", "capped.yaml", "--out", "capped"]);
+    assert!(!ok, "a run capped at 7 iterations succeeded: {log}");
+    let case = d.join("capped/cases/openfoam_x");
+    let expected = String::from(
+        "flow (OpenFOAM, axis x): not converged after 7 iterations (flow.max_iterations); the outlet flow rate still changes by more than 1e-5 over 50 iterations; the case is kept in capped/cases/openfoam_x"
+    );
+    assert!(log.contains(&expected), "expected\n{expected}\nin\n{log}");
+    let control = std::fs::read_to_string(case.join("system/controlDict")).unwrap();
+    assert!(control.contains("endTime         7;"), "{control}");
+    assert!(case.join("log.simpleFoam").exists());
+    assert!(!d.join("capped/results.json").exists());
+}

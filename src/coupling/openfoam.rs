@@ -78,8 +78,10 @@ pub fn solve_case(
         .with_context(|| what.to_string())?;
     if !result.stagnated {
         bail!(
-            "{what}: the flow rate did not stagnate within {} iterations; the case is kept in {}",
+            "{what}: not converged after {} iterations (flow.max_iterations); the outlet flow rate still changes by more than {:e} over {} iterations; the case is kept in {}",
             result.iterations,
+            case.spec.stagnation.rel_tol,
+            case.spec.stagnation.window,
             dir.display()
         );
     }

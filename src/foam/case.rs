@@ -70,9 +70,12 @@ pub struct CaseSpec {
     /// Under-relaxation of the momentum equation (default 0.95). Measured on an SC sphere cell
     /// at 24³: 0.9 stops after 603 iterations, 0.95 after 480, 0.98 after 460, 0.995
     /// oscillates; the converged flow rate moves by 1e-4 between 0.9 and 0.95 (SIMPLE's face
-    /// interpolation depends on it, less as it nears 1).
+    /// interpolation depends on it, less as it nears 1). At 40³ 0.99 is within 0.1 % of the
+    /// converged flow rate after 300 iterations (0.95: 1.4 %), but on the Berea 40³ crop it is
+    /// still 1.2 % off after 100 (0.95: 0.007 %): the best value depends on the pore size in
+    /// cells, so the default stays with the narrow throats of real rocks.
     pub u_relaxation: f64,
-    /// Iteration cap, the controlDict endTime (default 5000).
+    /// Iteration cap, the controlDict endTime (default 5000; a run takes `flow.max_iterations`).
     pub max_iterations: usize,
     pub stagnation: Stagnation,
     /// MPI ranks; 1 runs serially (default 1).
@@ -329,9 +332,11 @@ fn case_vars(mask: &PoreMask, image: &PoreMask, spec: &CaseSpec, n_cells: usize)
     v.set(
         "u_relaxation_note",
         if spec.u_relaxation == CaseSpec::default().u_relaxation {
-            "poretrap's default: fewest iterations to a steady flow rate on voxel sphere packs (0.9-0.98 tried)"
+            "poretrap's default: fewest iterations to a steady flow rate on voxel sphere packs \
+             (0.9-0.98 tried); 0.99 is faster in wide pores (SC cell at 40^3) but slower in \
+             narrow throats (Berea at 5.3 um)"
         } else {
-            "flow.u_relaxation in the manifest"
+            "set for this case in place of poretrap's default 0.95"
         },
     );
     v.set("mu", dict::num(spec.viscosity));

@@ -244,6 +244,7 @@ pub fn case_spec(
             }
         },
         processes: flow.processes,
+        max_iterations: flow.max_iterations,
         wm_project_dir,
         mesh: match flow.mesh {
             FlowMeshKind::Voxel => MeshRoute::Voxel,

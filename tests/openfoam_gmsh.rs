@@ -77,12 +77,12 @@ fn solve(
     (case, r)
 }
 
-/// SC cell, c = 0.125, 16³ voxels of 10 µm: the tetrahedral k is within 15 % of the voxel k,
+/// SC cell, c = 0.125, 16³ voxels of 10 µm: the gmsh-route k is within 15 % of the voxel k,
 /// the velocity mapped back onto the voxels carries the flow rate, and checkMesh calls the mesh
-/// OK. Two effects of opposite sign make the bias: the 1-voxel Gaussian moves the sphere
-/// surface inwards by about σ²/a (a = 5 voxels here: 4 % of the radius, 12 % of the sphere
-/// volume, so k rises), and first-order tets under-resolve the flow (k falls; −3 to −13 % in
-/// ../shared/SOLVERS.md). Measured: +10.1 % at 16³, −2.9 % (against Zick & Homsy) at 24³.
+/// OK. The surface encloses the image's pore volume (volume-preserving shift of the smoothed
+/// field) and the tetrahedra are solved on their dual polyhedra. Measured: +11.1 % from the
+/// voxel k at 16³ (the mesh's solid fraction 0.113, image 0.117; Zick & Homsy at 0.113 is
+/// 11.6 % above its value at 0.125), +5.7 % from Zick & Homsy at 24³.
 #[test]
 fn gmsh_route_is_close_to_the_voxel_route_on_an_sc_cell() {
     let Some(foam) = tools("gmsh_sc_cell") else {
@@ -108,7 +108,9 @@ fn gmsh_route_is_close_to_the_voxel_route_on_an_sc_cell() {
     );
     assert!(tet.stagnated && voxel.stagnated);
     assert!(tet.mesh.ok, "{}", tet.mesh);
-    assert!(tet.mesh.cells > 3 * case.fluid_voxels, "{}", tet.mesh);
+    // The dual of tetrahedra of at most a voxel: one cell per tetrahedron vertex, more than
+    // one per voxel.
+    assert!(tet.mesh.cells > case.fluid_voxels, "{}", tet.mesh);
     assert!(bias.abs() < 0.15, "bias {bias}");
     // Darcy velocity from the mapped field: the mean of u_x over the whole box is Q/A.
     let n3 = (n * n * n) as f64;
@@ -130,7 +132,51 @@ fn gmsh_route_is_close_to_the_voxel_route_on_an_sc_cell() {
     let allrun = std::fs::read_to_string(case.dir.join("Allrun")).unwrap();
     assert!(allrun.contains("gmsh -3 -format msh22 -o pore.msh pore.geo > log.gmsh 2>&1"));
     assert!(allrun.contains("gmshToFoam pore.msh"));
+    assert!(allrun.contains("polyDualMesh 80 -concaveMultiCells -overwrite"));
+    assert!(case.dir.join("log.polyDualMesh").is_file());
     assert_eq!(tet.gmsh_script.as_deref(), Some("pore.geo"));
+}
+
+/// Plane Poiseuille flow, gap h = 16 voxels of 10 µm between flat walls 3 voxels thick
+/// (box 16 x 22 x 16, symmetry sides): k = h³ / (12 H) over the whole section H = 22 voxels.
+/// The marching-cubes walls are the voxel faces, so this isolates the flow discretisation.
+/// On gmsh's tetrahedra as they are OpenFOAM gave −20.2, −17.0, −14.7 and −13.4 % at gaps 8, 12,
+/// 16 and 24 (not converging as the mesh refines); on their dual polyhedra −4.5 % at 12 and
+/// −2.8 % at 16.
+#[test]
+fn gmsh_route_gives_plane_poiseuille_flow() {
+    let Some(foam) = tools("gmsh_channel") else {
+        return;
+    };
+    let (h, w) = (16, 3);
+    let dims = [h, h + 2 * w, h];
+    let pore = (0..dims[2])
+        .flat_map(|_k| {
+            (0..dims[1]).flat_map(move |j| (0..dims[0]).map(move |_i| (w..w + h).contains(&j)))
+        })
+        .collect();
+    let mask = poretrap::image::voxel::PoreMask::new(dims, 10e-6, pore);
+    let (_, r) = solve(
+        &foam,
+        "channel16_gmsh",
+        &mask,
+        &spec(MeshRoute::Gmsh(TetMesh::default())),
+    );
+    let r = r.unwrap_or_else(|e| panic!("{e}"));
+    let voxel = 10e-6;
+    let exact = (h as f64 * voxel).powi(3) / (12.0 * dims[1] as f64 * voxel);
+    let err = r.permeability / exact - 1.0;
+    eprintln!(
+        "channel h = {h}: k {:e}, exact {exact:e} m2, {:+.2} %",
+        r.permeability,
+        100.0 * err
+    );
+    assert!(r.stagnated);
+    assert!(
+        err.abs() < 0.04,
+        "k {:e} vs exact {exact:e}",
+        r.permeability
+    );
 }
 
 /// The unsmoothed (binary) marching-cubes surface of an SC cell as marching cubes makes it (no

@@ -157,6 +157,8 @@ pub struct FoamCase {
     pub cells: Vec<usize>,
     /// Fluid voxels of the `dims` grid that carry flow (both routes mesh these).
     pub fluid_voxels: usize,
+    /// Which voxels of the `dims` grid are those fluid voxels (x fastest).
+    pub flowing: Vec<bool>,
     /// The pore surface handed to gmsh (gmsh route only).
     pub surface: Option<SurfaceCheck>,
 }
@@ -204,7 +206,9 @@ pub fn write_case(dir: &Path, mask: &PoreMask, spec: &CaseSpec) -> Result<FoamCa
         "mesh_steps",
         match &tet {
             None => tet_case::voxel_mesh_steps(spec.refine),
-            Some(t) => tet_case::tet_mesh_steps(spec.sides, t.has_sides, t.geo_keep.is_some()),
+            Some(t) => {
+                tet_case::tet_mesh_steps(spec.sides, t.has_sides, t.geo_keep.is_some(), t.dual)
+            }
         },
     );
     for (rel, text) in CASE_TEMPLATES {
@@ -249,6 +253,7 @@ pub fn write_case(dir: &Path, mask: &PoreMask, spec: &CaseSpec) -> Result<FoamCa
         spec: spec.clone(),
         cells,
         fluid_voxels,
+        flowing: keep,
         surface: tet.map(|t| t.check),
     })
 }
@@ -323,6 +328,30 @@ fn case_vars(mask: &PoreMask, image: &PoreMask, spec: &CaseSpec, n_cells: usize)
         ),
     );
     v.set("poretrap_version", env!("CARGO_PKG_VERSION"));
+    let (schemes_note, non_orth_note) = match &spec.mesh {
+        MeshRoute::Voxel => (
+            "// Stokes flow on a uniform voxel hex mesh: every face is orthogonal, so plain second-order\n\
+             // central schemes without non-orthogonal correction are exact enough and stable.",
+            "voxel hex mesh: orthogonal",
+        ),
+        MeshRoute::Gmsh(t) if t.dual => (
+            "// Stokes flow on the dual polyhedra of gmsh's tetrahedra (Allrun step 2b): faces are not all\n\
+             // orthogonal (checkMesh: max non-orthogonality 44-62 degrees on SC cells and channels),\n\
+             // so the laplacian is corrected. On the tetrahedra of a plane channel (gap 12 voxels)\n\
+             // leastSquares gradients, a limited 0.5 correction or 2 non-orthogonal correctors moved k\n\
+             // by 1 % or less; pointCellsLeastSquares gradients by +9 % (-9.6 % from exact; -2.6 % at a\n\
+             // gap of 24), near what the dual cells give with 5 times fewer cells and iterations.",
+            "the explicit correction converges with the SIMPLEC iterations (2 correctors gave the same k to 9 digits on the tetrahedra of a plane channel)",
+        ),
+        MeshRoute::Gmsh(_) => (
+            "// Stokes flow on gmsh's tetrahedra: faces are not orthogonal, so the laplacian is corrected.\n\
+             // On these tetrahedra the schemes do not converge to the Stokes flow (a plane channel of\n\
+             // gap 24 voxels: k -13 % from exact; see Allrun step 2 and TetMesh::dual in poretrap).",
+            "the explicit correction converges with the SIMPLEC iterations (2 correctors gave the same k to 9 digits on the tetrahedra of a plane channel)",
+        ),
+    };
+    v.set("schemes_note", schemes_note);
+    v.set("non_orth_note", non_orth_note);
     v.set("axis", spec.axis.name());
     v.set("max_iterations", spec.max_iterations.to_string());
     v.set("stagnation_rel_tol", dict::num(spec.stagnation.rel_tol));

@@ -278,6 +278,81 @@ pub fn to_voxels_by_centre(
     grid
 }
 
+/// Fills the pore voxels that hold no cell centre (`to_voxels_by_centre` left them zero) with
+/// the mean of their filled face neighbours, pass after pass (at most `passes`); grain voxels
+/// are left as they are. Why: the dual polyhedra of gmsh's tetrahedra are about one voxel
+/// each, so many pore voxels hold no centre (SC cell 16³: the mapped mean u_x was 20 % below
+/// Q/A without this); tetrahedra of at most a voxel put several centres in nearly every one.
+pub fn fill_empty_pore_voxels(
+    dims: Dims,
+    grid: &mut [Vec3],
+    filled: &mut [bool],
+    pore: &[bool],
+    passes: usize,
+) {
+    let [nx, ny, nz] = dims;
+    for _ in 0..passes {
+        let before = filled.to_vec();
+        let mut changed = false;
+        for k in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let n = i + nx * (j + ny * k);
+                    if before[n] || !pore[n] {
+                        continue;
+                    }
+                    let mut sum = [0.0; 3];
+                    let mut m = 0.0;
+                    let mut visit = |q: usize| {
+                        if before[q] {
+                            (0..3).for_each(|d| sum[d] += grid[q][d]);
+                            m += 1.0;
+                        }
+                    };
+                    if i > 0 {
+                        visit(n - 1);
+                    }
+                    if i + 1 < nx {
+                        visit(n + 1);
+                    }
+                    if j > 0 {
+                        visit(n - nx);
+                    }
+                    if j + 1 < ny {
+                        visit(n + nx);
+                    }
+                    if k > 0 {
+                        visit(n - nx * ny);
+                    }
+                    if k + 1 < nz {
+                        visit(n + nx * ny);
+                    }
+                    if m > 0.0 {
+                        grid[n] = sum.map(|x| x / m);
+                        filled[n] = true;
+                        changed = true;
+                    }
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+}
+
+/// Which voxels hold at least one of `centres` (m, origin at the image corner).
+pub fn voxels_with_centres(dims: Dims, voxel_size: f64, centres: &[Vec3]) -> Vec<bool> {
+    let mut has = vec![false; volume(dims)];
+    for c in centres {
+        let ijk: [usize; 3] = std::array::from_fn(|d| {
+            ((c[d] / voxel_size).floor().max(0.0) as usize).min(dims[d] - 1)
+        });
+        has[ijk[0] + dims[0] * (ijk[1] + dims[1] * ijk[2])] = true;
+    }
+    has
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -336,6 +411,28 @@ mod tests {
         assert_eq!(
             grid,
             vec![[0.0; 3], [2.0, 1.0, 0.0], [5.0, 0.0, 0.0], [0.0; 3]]
+        );
+        // Voxel (1, 1, 0) is pore with no centre: it takes the mean of its two filled face
+        // neighbours; the grain voxel (0, 0, 0) stays zero.
+        let centres = [[2.5e-6, 1e-6, 1e-6], [1e-6, 3e-6, 1e-6]];
+        let mut g = to_voxels_by_centre(
+            [2, 2, 1],
+            2e-6,
+            &centres,
+            &[[1.0, 0.0, 0.0], [5.0, 0.0, 0.0]],
+        );
+        let mut filled = voxels_with_centres([2, 2, 1], 2e-6, &centres);
+        assert_eq!(filled, vec![false, true, true, false]);
+        fill_empty_pore_voxels(
+            [2, 2, 1],
+            &mut g,
+            &mut filled,
+            &[false, true, true, true],
+            3,
+        );
+        assert_eq!(
+            g,
+            vec![[0.0; 3], [1.0, 0.0, 0.0], [5.0, 0.0, 0.0], [3.0, 0.0, 0.0]]
         );
         // Plane channel check of the formula: k = nu Q L / (A dp_kin).
         assert!((permeability(1e-6, 2.0, 3.0, 4.0, 5.0) - 3e-7).abs() < 1e-20);

@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use crate::foam::case::{FoamCase, Stagnation, DEBIAN_WM_PROJECT_DIR};
 use crate::foam::results::{self, ResultsError};
-use crate::foam::tet_case::{patch_types, MeshRoute, GEO_FILE, GEO_KEEP_FILE, MSH_FILE};
+use crate::foam::tet_case::{patch_types, MeshRoute, DUAL_ARGS, GEO_FILE, GEO_KEEP_FILE, MSH_FILE};
 use crate::geom::Vec3;
 use crate::proc::probe::find_on_path;
 use crate::proc::supervise::{Cancel, LineAction, ProcessBuilder, ProcessError};
@@ -201,9 +201,28 @@ pub struct CheckMeshSummary {
     pub max_non_orthogonality: f64,
     pub max_skewness: f64,
     pub max_aspect_ratio: f64,
+    /// Faces checkMesh calls highly skew ("***Max skewness = …, N highly skew faces"), 0 if none.
+    pub skew_faces: usize,
+    /// Faces over 90° non-orthogonal ("***Number of non-orthogonality errors: N."), 0 if none.
+    pub non_orthogonal_errors: usize,
     pub ok: bool,
     /// "Failed N mesh checks." when not ok.
     pub verdict: String,
+}
+
+impl CheckMeshSummary {
+    /// The only failed checks are skewness and non-orthogonality (> 90°), on at most one face in
+    /// 10,000 together. The dual polyhedra of gmsh's tetrahedra can carry such tiny faces at
+    /// the grain wall: SC cell (c = 0.125) at 24³, one face of 84,481 with skewness 7.7 (area
+    /// 5e-4 voxel²); at 40³ one of 343,123 with non-orthogonality 91.5° and one with skewness
+    /// 43. simpleFoam converged on both. `polyDualMesh` options did not remove them.
+    pub fn only_a_few_bad_faces(&self) -> bool {
+        let failed = usize::from(self.skew_faces > 0) + usize::from(self.non_orthogonal_errors > 0);
+        !self.ok
+            && failed > 0
+            && self.verdict == format!("Failed {failed} mesh checks.")
+            && (self.skew_faces + self.non_orthogonal_errors) * 10_000 <= self.faces
+    }
 }
 
 impl std::fmt::Display for CheckMeshSummary {
@@ -233,6 +252,21 @@ pub fn parse_check_mesh(log: &str) -> CheckMeshSummary {
         } else if let Some(rest) = t.strip_prefix("Max skewness =") {
             if let Some(v) = rest.split_whitespace().next().and_then(|v| v.parse().ok()) {
                 s.max_skewness = v;
+            }
+        } else if let Some(rest) = t.strip_prefix("***Number of non-orthogonality errors:") {
+            if let Ok(n) = rest.trim().trim_end_matches('.').parse() {
+                s.non_orthogonal_errors = n;
+            }
+        } else if let Some(rest) = t.strip_prefix("***Max skewness =") {
+            let mut w = rest.split(',');
+            if let Some(v) = w.next().and_then(|v| v.trim().parse().ok()) {
+                s.max_skewness = v;
+            }
+            if let Some(n) = w
+                .next()
+                .and_then(|n| n.split_whitespace().next()?.parse().ok())
+            {
+                s.skew_faces = n;
             }
         } else if let Some(rest) = t.strip_prefix("Max aspect ratio =") {
             if let Some(v) = rest.split_whitespace().next().and_then(|v| v.parse().ok()) {
@@ -370,7 +404,7 @@ pub async fn run_case(
                 .map_err(|e| step_err("subsetMesh", e))?,
             );
         }
-        MeshRoute::Gmsh(_) => {
+        MeshRoute::Gmsh(tet) => {
             let gmsh = foam.gmsh.clone().ok_or_else(|| FoamError::NoGmsh {
                 where_: "on PATH".into(),
             })?;
@@ -447,6 +481,17 @@ pub async fn run_case(
                     .map_err(|e| step_err(step, e))?,
                 );
             }
+            if tet.dual {
+                timings.push(
+                    run(
+                        foam.step(dir, "polyDualMesh", "polyDualMesh")
+                            .args(DUAL_ARGS),
+                        "polyDualMesh",
+                    )
+                    .await
+                    .map_err(|e| step_err("polyDualMesh", e))?,
+                );
+            }
         }
     }
     reset_initial_fields(dir)?;
@@ -458,7 +503,9 @@ pub async fn run_case(
     let log = dir.join("log.checkMesh");
     let mesh = parse_check_mesh(&io(std::fs::read_to_string(&log), &log)?);
     let voxel = matches!(case.spec.mesh, MeshRoute::Voxel);
-    if !mesh.ok || (voxel && mesh.cells != case.cells.len()) {
+    let dual = matches!(&case.spec.mesh, MeshRoute::Gmsh(t) if t.dual);
+    let accepted = mesh.ok || (dual && mesh.only_a_few_bad_faces());
+    if !accepted || (voxel && mesh.cells != case.cells.len()) {
         return Err(FoamError::BadMesh {
             case: dir.to_path_buf(),
             summary: mesh,
@@ -595,7 +642,10 @@ pub async fn run_case(
         );
         let u = results::read_vector_field(&time_dir.join("U"), mesh.cells).map_err(res)?;
         let c = results::read_vector_field(&time_dir.join("C"), mesh.cells).map_err(res)?;
-        results::to_voxels_by_centre(case.dims, case.voxel_size, &c, &u)
+        let mut grid = results::to_voxels_by_centre(case.dims, case.voxel_size, &c, &u);
+        let mut filled = results::voxels_with_centres(case.dims, case.voxel_size, &c);
+        results::fill_empty_pore_voxels(case.dims, &mut grid, &mut filled, &case.flowing, 3);
+        grid
     };
     let spec = &case.spec;
     Ok(FlowResult {
@@ -752,6 +802,26 @@ mod tests {
         let bad = parse_check_mesh("    cells: 3\n\nFailed 1 mesh checks.\n");
         assert!(!bad.ok);
         assert_eq!(bad.verdict, "Failed 1 mesh checks.");
+        assert!(!bad.only_a_few_bad_faces());
+        // The dual mesh of the SC 24³ cell (log.checkMesh, trimmed).
+        let dual = "    faces:            84481\n    cells:            12321\n \
+             ***Max skewness = 7.70583073293, 1 highly skew faces detected which may impair the quality of the results\n\
+             \nFailed 1 mesh checks.\n";
+        let d = parse_check_mesh(dual);
+        assert_eq!((d.skew_faces, d.max_skewness), (1, 7.70583073293));
+        assert!(d.only_a_few_bad_faces());
+        let worse = dual.replace(", 1 highly", ", 9 highly");
+        assert!(!parse_check_mesh(&worse).only_a_few_bad_faces());
+        let two = dual.replace("Failed 1 mesh", "Failed 2 mesh");
+        assert!(!parse_check_mesh(&two).only_a_few_bad_faces());
+        // 40³: a non-orthogonal face too (then the verdict counts two failed checks).
+        let both = two.replace(
+            " ***Max",
+            " ***Number of non-orthogonality errors: 1.\n ***Max",
+        );
+        let b = parse_check_mesh(&both);
+        assert_eq!((b.non_orthogonal_errors, b.skew_faces), (1, 1));
+        assert!(b.only_a_few_bad_faces());
     }
 
     #[test]

@@ -35,6 +35,22 @@ pub struct TetMesh {
     /// Gaussian smoothing of the pore indicator before marching cubes, voxels. Default 1 (the
     /// only smoothing gmsh 4.8 was seen to mesh; an unsmoothed surface failed).
     pub smoothing_sigma: f64,
+    /// Shift the smoothed field so that the surface encloses the image's pore volume (see
+    /// `mesh::surface::volume_preserving_shift`). Default true: without it the σ = 1 surface
+    /// of an SC cell (c = 0.125) holds solid fraction 0.100 at 16³ and 0.118 at 24³ (image
+    /// 0.117, 0.126), which alone raises Zick & Homsy's k by 29 % and 7 %.
+    pub preserve_volume: bool,
+    /// Turn the tetrahedra into their dual polyhedra (`polyDualMesh`) before solving. Default
+    /// true: OpenFOAM's cell-centred schemes on gmsh's tetrahedra do not converge to the Stokes
+    /// solution as the mesh refines. Plane channel (gap 8-24 voxels, symmetry sides, tets of at
+    /// most 1 voxel): k −20.2, −17.0, −14.7, −13.4 % from the exact h³/(12 H) at gaps 8, 12, 16,
+    /// 24 (Gauss linear or leastSquares gradients, non-orthogonal correctors, limited
+    /// laplacians all within 1 % of that); on the dual mesh of the same tets −5.8 % (12) and
+    /// −2.0 % (24), with 4.4 times fewer cells and fewer iterations; the whole route as now
+    /// (with `preserve_volume`) −4.5 % (12), −2.8 % (16). SC cell (c = 0.125) against Zick &
+    /// Homsy at the mesh's own solid fraction: tets −6.9 % (16³), −9.2 % (24³); dual +7.3 %,
+    /// +4.3 %, +2.7 % (16³, 24³, 30³).
+    pub dual: bool,
     pub gmsh: GmshOptions,
     /// Marching-cubes vertices kept at least this many voxel edges from the grid points (see
     /// `mesh::grid_clearance`): no vertex clusters, so no needles. Default 0.2: smallest
@@ -56,6 +72,8 @@ impl Default for TetMesh {
     fn default() -> Self {
         TetMesh {
             smoothing_sigma: 1.0,
+            preserve_volume: true,
+            dual: true,
             gmsh: GmshOptions::default(),
             grid_clearance: 0.2,
             clean: Some(CleanOptions::default()),
@@ -88,6 +106,8 @@ pub struct TetInputs {
     pub cleaned: Option<CleanReport>,
     /// The pore space meets a side face (there is a `sides` patch).
     pub has_sides: bool,
+    /// Allrun turns the tetrahedra into their dual polyhedra ([`TetMesh::dual`]).
+    pub dual: bool,
 }
 
 /// The surface and script of the gmsh route.
@@ -99,6 +119,7 @@ pub fn tet_inputs(mask: &PoreMask, axis: Axis, tet: &TetMesh) -> Result<TetInput
             smoothing_sigma: tet.smoothing_sigma,
             flowing_only: true,
             grid_clearance: tet.grid_clearance,
+            preserve_volume: tet.preserve_volume,
         },
     )?;
     let (surface, cleaned) = match &tet.clean {
@@ -115,7 +136,12 @@ pub fn tet_inputs(mask: &PoreMask, axis: Axis, tet: &TetMesh) -> Result<TetInput
     let mut stl = Vec::new();
     // Writing into a Vec cannot fail.
     let _ = write_ascii_solids(&mut stl, &surface, 1.0);
-    let note = surface_note(tet.smoothing_sigma, tet.grid_clearance, cleaned.as_ref());
+    let note = surface_note(
+        tet.smoothing_sigma,
+        tet.preserve_volume,
+        tet.grid_clearance,
+        cleaned.as_ref(),
+    );
     let geo = geo_script(STL_FILE, mask.dims, axis, &note, mask.voxel_size, &tet.gmsh);
     let solids: Vec<&str> = SurfaceTag::ALL
         .iter()
@@ -140,12 +166,14 @@ pub fn tet_inputs(mask: &PoreMask, axis: Axis, tet: &TetMesh) -> Result<TetInput
         check,
         cleaned: cleaned.map(|(_, r)| r),
         has_sides: surface.tags.contains(&SurfaceTag::Side),
+        dual: tet.dual,
     })
 }
 
 /// How the STL was made, for the comments of the gmsh script.
 fn surface_note(
     sigma: f64,
+    preserve_volume: bool,
     clearance: f64,
     cleaned: Option<&(CleanOptions, CleanReport)>,
 ) -> String {
@@ -154,6 +182,12 @@ fn surface_note(
          sigma = {sigma} voxels (poretrap mesh::surface), one STL solid per boundary: inlet, outlet,\n\
          sides, grains.\n"
     );
+    if preserve_volume && sigma > 0.0 {
+        s.push_str(
+            "The smoothed field shifted by the constant that makes the surface enclose the image's\n\
+             pore volume (mesh::surface::volume_preserving_shift): smoothing alone shrinks convex grains.\n",
+        );
+    }
     if clearance > 0.0 {
         s.push_str(&format!(
             "Vertices kept {clearance} voxel edges or more from the grid points (mesh::grid_clearance):\n\
@@ -209,7 +243,7 @@ pub fn patch_types(sides: SideCondition) -> [(&'static str, &'static str); 2] {
 /// Allrun steps 1–2 of the gmsh route; `has_sides`: the pore space meets a side face (else
 /// gmsh writes no `sides` patch to retype); `fallback`: try the keep-the-triangles script when
 /// the first one fails.
-pub fn tet_mesh_steps(sides: SideCondition, has_sides: bool, fallback: bool) -> String {
+pub fn tet_mesh_steps(sides: SideCondition, has_sides: bool, fallback: bool, dual: bool) -> String {
     let first = format!("gmsh -3 -format msh22 -o {MSH_FILE} {GEO_FILE} > log.gmsh 2>&1");
     let gmsh = if fallback {
         format!(
@@ -236,8 +270,28 @@ pub fn tet_mesh_steps(sides: SideCondition, has_sides: bool, fallback: bool) -> 
             "foamDictionary constant/polyMesh/boundary -entry entry0/{patch}/type -set {ty} > log.foamDictionary.{patch} 2>&1\n"
         ));
     }
+    if dual {
+        s.push_str(&format!("\n{}\n", dual_step()));
+    }
     s.pop();
     s
+}
+
+/// The `polyDualMesh` arguments: feature angle, degrees (patch boundaries are features
+/// whatever the angle; 80 keeps the smooth grain walls from being split at their facets),
+/// then the options.
+pub const DUAL_ARGS: [&str; 3] = ["80", "-concaveMultiCells", "-overwrite"];
+
+/// Allrun text of the dual-mesh step (see [`TetMesh::dual`]).
+fn dual_step() -> String {
+    format!(
+        "# 2b. Tetrahedra to their dual polyhedra (one cell per tetrahedron vertex), patch types kept.\n\
+         #    Why: OpenFOAM's cell-centred schemes on gmsh's tetrahedra miss the Stokes flow by a\n\
+         #    margin that does not shrink with refinement (plane channel, tets <= 1 voxel: k -20 %\n\
+         #    at a gap of 8 voxels, -13 % at 24); on the dual cells -4.5 % at 12, -2.8 % at 16.\n\
+         polyDualMesh {} > log.polyDualMesh 2>&1",
+        DUAL_ARGS.join(" ")
+    )
 }
 
 /// Write the gmsh inputs into the case folder.
@@ -264,7 +318,7 @@ mod tests {
 
     #[test]
     fn allrun_steps_retype_the_patches() {
-        let s = tet_mesh_steps(SideCondition::Symmetry, true, true);
+        let s = tet_mesh_steps(SideCondition::Symmetry, true, true, true);
         assert!(s.contains("gmsh -3 -format msh22 -o pore.msh pore.geo > log.gmsh 2>&1"));
         assert!(s.contains(
             "foamDictionary constant/polyMesh/boundary -entry entry0/grains/type -set wall"
@@ -272,6 +326,11 @@ mod tests {
         assert!(s.contains("entry0/sides/type -set symmetry"));
         assert!(!s.ends_with('\n'));
         assert!(s.contains("pore.geo > log.gmsh 2>&1 ||\n    gmsh -3 -format msh22 -o pore.msh pore_keep_surface.geo"));
-        assert!(!tet_mesh_steps(SideCondition::Wall, false, false).contains("entry0/sides"));
+        assert!(
+            s.ends_with("polyDualMesh 80 -concaveMultiCells -overwrite > log.polyDualMesh 2>&1")
+        );
+        let plain = tet_mesh_steps(SideCondition::Wall, false, false, false);
+        assert!(!plain.contains("entry0/sides"));
+        assert!(!plain.contains("polyDualMesh"));
     }
 }

@@ -74,6 +74,13 @@ pub struct SurfaceOptions {
     /// Smallest distance of a vertex from a grid point along its grid edge, in edge lengths
     /// (see `grid_clearance`); 0 leaves the field as it is. Default 0.
     pub grid_clearance: f64,
+    /// Shift the smoothed field by the constant that makes the surface enclose the pore volume
+    /// of the image (its kept voxels) again; see [`volume_preserving_shift`]. The Gaussian
+    /// alone moves a convex grain's surface inwards by about σ²/a (a its radius in voxels):
+    /// on a simple-cubic cell (c = 0.125) at 16³ voxels the σ = 1 surface encloses 2.0 % more
+    /// pore than the unsmoothed one, solid fraction 0.100 instead of the image's 0.117.
+    /// Default false (the cut at ½ as it is).
+    pub preserve_volume: bool,
 }
 
 impl Default for SurfaceOptions {
@@ -82,6 +89,7 @@ impl Default for SurfaceOptions {
             smoothing_sigma: 1.0,
             flowing_only: true,
             grid_clearance: 0.0,
+            preserve_volume: false,
         }
     }
 }
@@ -228,35 +236,18 @@ impl Surface {
             return Err(SurfaceError::BadClearance(clearance));
         }
         let mut smooth = gaussian(&indicator, dims, sigma);
+        if options.preserve_volume && sigma > 0.0 {
+            let target = keep.iter().filter(|&&p| p).count() as f64;
+            let shift = volume_preserving_shift(&smooth, dims, target);
+            smooth.iter_mut().for_each(|v| *v += shift);
+        }
         if clearance > 0.0 {
             // Inside the box only: the pad below is built from these values, so the crossings
             // on the box faces stay exactly on them.
             clear_crossings(&mut smooth, dims, ISO, clearance);
         }
-        let padded_dims = [dims[0] + 2, dims[1] + 2, dims[2] + 2];
-        let mut padded = vec![0.0; volume(padded_dims)];
-        for k in 0..padded_dims[2] {
-            for j in 0..padded_dims[1] {
-                for i in 0..padded_dims[0] {
-                    let p = [i, j, k];
-                    let q: [usize; 3] =
-                        std::array::from_fn(|d| p[d].saturating_sub(1).min(dims[d] - 1));
-                    let v = smooth[q[0] + dims[0] * (q[1] + dims[1] * q[2])];
-                    let pad = (0..3).any(|d| p[d] == 0 || p[d] == dims[d] + 1);
-                    padded[i + padded_dims[0] * (j + padded_dims[1] * k)] =
-                        if pad { v.min(2.0 * ISO - v) } else { v };
-                }
-            }
-        }
-        let soup = level_set(
-            &Field {
-                dims: padded_dims,
-                values: &padded,
-                origin: [-0.5; 3],
-                h: 1.0,
-            },
-            ISO,
-        );
+        let (padded, padded_dims) = padded_field(&smooth, dims);
+        let soup = level_set(&padded_grid(&padded, padded_dims), ISO);
         if soup.triangles.is_empty() {
             return Err(SurfaceError::Empty);
         }
@@ -447,6 +438,79 @@ impl Surface {
         check.shells = shell.iter().copied().max().map_or(0, |m| m + 1);
         check
     }
+}
+
+/// The field marching cubes cuts: `smooth` (voxel centres, `dims`) padded by one layer of
+/// points outside the box holding min(v, 1 − v) of the nearest voxel inside (see the module
+/// doc: box faces stay planar). Returns the values and their dims.
+fn padded_field(smooth: &[f64], dims: Dims) -> (Vec<f64>, Dims) {
+    let padded_dims = [dims[0] + 2, dims[1] + 2, dims[2] + 2];
+    let mut padded = vec![0.0; volume(padded_dims)];
+    for k in 0..padded_dims[2] {
+        for j in 0..padded_dims[1] {
+            for i in 0..padded_dims[0] {
+                let p = [i, j, k];
+                let q: [usize; 3] =
+                    std::array::from_fn(|d| p[d].saturating_sub(1).min(dims[d] - 1));
+                let v = smooth[q[0] + dims[0] * (q[1] + dims[1] * q[2])];
+                let pad = (0..3).any(|d| p[d] == 0 || p[d] == dims[d] + 1);
+                padded[i + padded_dims[0] * (j + padded_dims[1] * k)] =
+                    if pad { v.min(2.0 * ISO - v) } else { v };
+            }
+        }
+    }
+    (padded, padded_dims)
+}
+
+/// The padded field on its grid: point (0, 0, 0) is the pad point half a voxel outside the
+/// image corner, spacing one voxel.
+fn padded_grid(values: &[f64], dims: Dims) -> Field<'_> {
+    Field {
+        dims,
+        values,
+        origin: [-0.5; 3],
+        h: 1.0,
+    }
+}
+
+/// The constant s for which the level ½ of `smooth + s` (padded as marching cubes sees it)
+/// encloses `target` voxel volumes (box edges squared as in [`Surface::extract`]), found by
+/// bisection on s in [−½, ½] (the enclosed volume rises with s); 0 when no shift in that range brackets the target. Voxel units.
+///
+/// Why: a Gaussian of σ voxels moves a surface of mean curvature H inwards along its normal
+/// by about σ² H (the heat equation's curvature flow, time σ²/2, speed 2H); a convex grain
+/// shrinks, a concave pore wall advances, and the pore volume drifts from the image's. One
+/// constant restores the total volume; locally the σ² H offset of each wall remains.
+pub fn volume_preserving_shift(smooth: &[f64], dims: Dims, target: f64) -> f64 {
+    let enclosed = |s: f64| {
+        let shifted: Vec<f64> = smooth.iter().map(|v| v + s).collect();
+        let (padded, pd) = padded_field(&shifted, dims);
+        let mut soup = level_set(&padded_grid(&padded, pd), ISO);
+        square_box_edges(&mut soup.vertices, dims);
+        soup.triangles
+            .iter()
+            .map(|t| signed_volume(&soup.vertices, t))
+            .sum::<f64>()
+            .abs()
+    };
+    let (mut lo, mut hi) = (-0.5, 0.5);
+    if !(enclosed(lo) <= target && target <= enclosed(hi)) {
+        return 0.0;
+    }
+    // At most 30 halvings (s to 1e-9); stop once the volume is within 1e-6 of the target.
+    for _ in 0..30 {
+        let mid = 0.5 * (lo + hi);
+        let v = enclosed(mid);
+        if (v - target).abs() <= 1e-6 * target {
+            return mid;
+        }
+        if v < target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 /// Where pore runs along a box edge, marching cubes cuts the edge with a 45° strip between the
@@ -709,6 +773,39 @@ mod tests {
             let walls = s.select(&[SurfaceTag::Wall]).check();
             assert!(walls.boundary_edges > 0);
         }
+    }
+
+    /// SC cell, c = 0.125, 16³ (3616 pore voxels): the σ = 1 surface encloses 2.0 % more than
+    /// the unsmoothed one and 1.9 % more than the voxels (the sphere shrinks by about σ²/a);
+    /// with the volume-preserving shift it encloses the voxels' volume (the gmsh route's
+    /// settings: clearance 0.2).
+    #[test]
+    fn volume_preserving_shift_restores_the_pore_volume() {
+        let sc = crate::image::synthetic::sphere_array(
+            crate::image::synthetic::Lattice::SimpleCubic,
+            0.125,
+            16,
+            1,
+            1e-5,
+        )
+        .unwrap();
+        let voxels = sc.mask.pore.iter().filter(|&&p| p).count() as f64;
+        assert_eq!(voxels, 3616.0);
+        let volume = |preserve_volume: bool| {
+            let o = SurfaceOptions {
+                grid_clearance: 0.2,
+                preserve_volume,
+                ..SurfaceOptions::default()
+            };
+            let s = Surface::extract(&sc.mask, Axis::X, &o).unwrap();
+            let c = s.check();
+            assert!(c.is_closed_manifold(), "{c:?}");
+            c.volume
+        };
+        let plain = volume(false) / voxels - 1.0;
+        let kept = volume(true) / voxels - 1.0;
+        assert!(plain > 0.015, "{plain}");
+        assert!(kept.abs() < 1e-3, "{kept}");
     }
 
     #[test]

@@ -58,10 +58,16 @@ pub enum FoamError {
         #[source]
         source: Box<ProcessError>,
     },
-    #[error("checkMesh rejected the mesh of {} ({summary}); see {}/log.checkMesh", case.display(), case.display())]
+    #[error("checkMesh rejected the mesh of {}; see {}/log.checkMesh\n{summary}", case.display(), case.display())]
     BadMesh {
         case: PathBuf,
         summary: CheckMeshSummary,
+    },
+    #[error("subsetMesh kept {found} cells of {} where the image has {expected} fluid voxels (constant/fluidCells); see {}/log.subsetMesh", case.display(), case.display())]
+    CellCount {
+        case: PathBuf,
+        expected: usize,
+        found: usize,
     },
     #[error("the outlet flow rate is {flow_rate}: no flow through {} (see log.simpleFoam)", case.display())]
     NoFlow { case: PathBuf, flow_rate: f64 },
@@ -204,6 +210,8 @@ pub struct CheckMeshSummary {
     pub ok: bool,
     /// "Failed N mesh checks." when not ok.
     pub verdict: String,
+    /// checkMesh's own lines for the checks that failed (those it marks with "***"), in order.
+    pub failed_checks: Vec<String>,
 }
 
 impl std::fmt::Display for CheckMeshSummary {
@@ -212,7 +220,11 @@ impl std::fmt::Display for CheckMeshSummary {
             f,
             "{} cells, {} faces, max non-orthogonality {}, {}",
             self.cells, self.faces, self.max_non_orthogonality, self.verdict
-        )
+        )?;
+        for check in &self.failed_checks {
+            write!(f, "\n  {check}")?;
+        }
+        Ok(())
     }
 }
 
@@ -238,6 +250,8 @@ pub fn parse_check_mesh(log: &str) -> CheckMeshSummary {
             if let Some(v) = rest.split_whitespace().next().and_then(|v| v.parse().ok()) {
                 s.max_aspect_ratio = v;
             }
+        } else if let Some(check) = t.strip_prefix("***") {
+            s.failed_checks.push(check.trim().to_string());
         } else if t == "Mesh OK." {
             s.ok = true;
             s.verdict = t.to_string();
@@ -458,10 +472,17 @@ pub async fn run_case(
     let log = dir.join("log.checkMesh");
     let mesh = parse_check_mesh(&io(std::fs::read_to_string(&log), &log)?);
     let voxel = matches!(case.spec.mesh, MeshRoute::Voxel);
-    if !mesh.ok || (voxel && mesh.cells != case.cells.len()) {
+    if !mesh.ok {
         return Err(FoamError::BadMesh {
             case: dir.to_path_buf(),
             summary: mesh,
+        });
+    }
+    if voxel && mesh.cells != case.cells.len() {
+        return Err(FoamError::CellCount {
+            case: dir.to_path_buf(),
+            expected: case.cells.len(),
+            found: mesh.cells,
         });
     }
 
@@ -749,9 +770,24 @@ mod tests {
         assert_eq!(s.max_non_orthogonality, 0.0);
         assert_eq!(s.max_skewness, 0.875040846996);
         assert_eq!(s.max_aspect_ratio, 13.3191178403);
-        let bad = parse_check_mesh("    cells: 3\n\nFailed 1 mesh checks.\n");
+        // The lines of a failing checkMesh (v1912) that matter: each failed check starts "***".
+        let bad = parse_check_mesh(
+            "    cells:            3\n    faces:            12\nChecking geometry...\n    Mesh non-orthogonality Max: 12.5 average: 3.1\n    Non-orthogonality check OK.\n ***Zero or negative cell volume detected.  Minimum negative volume: -1.2e-20, Number of negative volume cells: 1\n  ***Max skewness = 5.2, 7 highly skew faces detected which may impair the quality of the results\n\nFailed 2 mesh checks.\n",
+        );
         assert!(!bad.ok);
-        assert_eq!(bad.verdict, "Failed 1 mesh checks.");
+        assert_eq!(bad.verdict, "Failed 2 mesh checks.");
+        assert_eq!(
+            bad.failed_checks,
+            [
+                "Zero or negative cell volume detected.  Minimum negative volume: -1.2e-20, Number of negative volume cells: 1",
+                "Max skewness = 5.2, 7 highly skew faces detected which may impair the quality of the results",
+            ]
+        );
+        assert_eq!(
+            bad.to_string(),
+            "3 cells, 12 faces, max non-orthogonality 12.5, Failed 2 mesh checks.\n  Zero or negative cell volume detected.  Minimum negative volume: -1.2e-20, Number of negative volume cells: 1\n  Max skewness = 5.2, 7 highly skew faces detected which may impair the quality of the results"
+        );
+        assert!(s.failed_checks.is_empty());
     }
 
     #[test]

@@ -336,6 +336,17 @@ fn parallel_run_matches_serial() {
     let (_, a) = solve(&foam, "duct_serial", &m, &serial);
     let (_, b) = solve(&foam, "duct_np2", &m, &parallel);
     assert!(b.stagnated);
+    // The parallel stop (stopAt writeNow written into controlDict) takes effect a few
+    // iterations after the serial one's signal (measured: 181 and 184), not at the iteration cap
+    // (5000, where it ran before fileModificationSkew 0); 50 leaves room for a loaded machine,
+    // where poretrap reads the log some iterations late.
+    assert!(
+        b.iterations <= a.iterations + 50,
+        "serial stopped after {} iterations, parallel after {} (cap {})",
+        a.iterations,
+        b.iterations,
+        parallel.max_iterations
+    );
     let rel = (b.permeability / a.permeability - 1.0).abs();
     assert!(
         rel < 1e-4,

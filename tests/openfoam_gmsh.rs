@@ -77,12 +77,13 @@ fn solve(
     (case, r)
 }
 
-/// SC cell, c = 0.125, 16³ voxels of 10 µm: the gmsh-route k is within 15 % of the voxel k,
+/// SC cell, c = 0.125, 16³ voxels of 10 µm: the tetrahedral k is within 15 % of the voxel k,
 /// the velocity mapped back onto the voxels carries the flow rate, and checkMesh calls the mesh
 /// OK. The surface encloses the image's pore volume (volume-preserving shift of the smoothed
-/// field) and the tetrahedra are solved on their dual polyhedra. Measured: +11.1 % from the
-/// voxel k at 16³ (the mesh's solid fraction 0.113, image 0.117; Zick & Homsy at 0.113 is
-/// 11.6 % above its value at 0.125), +5.7 % from Zick & Homsy at 24³.
+/// field; without it the σ = 1 surface shrank the sphere to solid fraction 0.100 and k rose).
+/// What is left is the tetrahedra's own deficit, which does not shrink with refinement (see
+/// the channel test below). Measured: −6.4 % from the voxel k (+0.8 % from Zick & Homsy);
+/// before the shift +11.3 %.
 #[test]
 fn gmsh_route_is_close_to_the_voxel_route_on_an_sc_cell() {
     let Some(foam) = tools("gmsh_sc_cell") else {
@@ -108,9 +109,7 @@ fn gmsh_route_is_close_to_the_voxel_route_on_an_sc_cell() {
     );
     assert!(tet.stagnated && voxel.stagnated);
     assert!(tet.mesh.ok, "{}", tet.mesh);
-    // The dual of tetrahedra of at most a voxel: one cell per tetrahedron vertex, more than
-    // one per voxel.
-    assert!(tet.mesh.cells > case.fluid_voxels, "{}", tet.mesh);
+    assert!(tet.mesh.cells > 3 * case.fluid_voxels, "{}", tet.mesh);
     assert!(bias.abs() < 0.15, "bias {bias}");
     // Darcy velocity from the mapped field: the mean of u_x over the whole box is Q/A.
     let n3 = (n * n * n) as f64;
@@ -132,8 +131,7 @@ fn gmsh_route_is_close_to_the_voxel_route_on_an_sc_cell() {
     let allrun = std::fs::read_to_string(case.dir.join("Allrun")).unwrap();
     assert!(allrun.contains("gmsh -3 -format msh22 -o pore.msh pore.geo > log.gmsh 2>&1"));
     assert!(allrun.contains("gmshToFoam pore.msh"));
-    assert!(allrun.contains("polyDualMesh 80 -concaveMultiCells -overwrite"));
-    assert!(case.dir.join("log.polyDualMesh").is_file());
+    assert!(!allrun.contains("polyDualMesh"));
     assert_eq!(tet.gmsh_script.as_deref(), Some("pore.geo"));
 }
 
@@ -142,7 +140,7 @@ fn gmsh_route_is_close_to_the_voxel_route_on_an_sc_cell() {
 /// The marching-cubes walls are the voxel faces, so this isolates the flow discretisation.
 /// On gmsh's tetrahedra as they are OpenFOAM gave −20.2, −17.0, −14.7 and −13.4 % at gaps 8, 12,
 /// 16 and 24 (not converging as the mesh refines); on their dual polyhedra −4.5 % at 12 and
-/// −2.8 % at 16.
+/// −2.8 % at 16 (`TetMesh::dual`, not yet the default).
 #[test]
 fn gmsh_route_gives_plane_poiseuille_flow() {
     let Some(foam) = tools("gmsh_channel") else {
@@ -156,13 +154,14 @@ fn gmsh_route_gives_plane_poiseuille_flow() {
         })
         .collect();
     let mask = poretrap::image::voxel::PoreMask::new(dims, 10e-6, pore);
-    let (_, r) = solve(
-        &foam,
-        "channel16_gmsh",
-        &mask,
-        &spec(MeshRoute::Gmsh(TetMesh::default())),
-    );
+    let dual = TetMesh {
+        dual: true,
+        ..TetMesh::default()
+    };
+    let (case, r) = solve(&foam, "channel16_gmsh", &mask, &spec(MeshRoute::Gmsh(dual)));
     let r = r.unwrap_or_else(|e| panic!("{e}"));
+    let allrun = std::fs::read_to_string(case.dir.join("Allrun")).unwrap();
+    assert!(allrun.contains("polyDualMesh 80 -concaveMultiCells -overwrite"));
     let voxel = 10e-6;
     let exact = (h as f64 * voxel).powi(3) / (12.0 * dims[1] as f64 * voxel);
     let err = r.permeability / exact - 1.0;

@@ -41,7 +41,10 @@ pub struct TetMesh {
     /// 0.117, 0.126), which alone raises Zick & Homsy's k by 29 % and 7 %.
     pub preserve_volume: bool,
     /// Turn the tetrahedra into their dual polyhedra (`polyDualMesh`) before solving. Default
-    /// true: OpenFOAM's cell-centred schemes on gmsh's tetrahedra do not converge to the Stokes
+    /// false until it is understood on rock: on a Berea 40³ crop at (80, 80, 80) (walls) the
+    /// dual gave k 1.0277e-11 m², +18 % from the voxel route, where the tets of the same surface
+    /// give 8.62e-12 (−0.9 %); that dual mesh had 3 faces of skewness up to 99. Why it is
+    /// wanted: OpenFOAM's cell-centred schemes on gmsh's tetrahedra do not converge to the Stokes
     /// solution as the mesh refines. Plane channel (gap 8-24 voxels, symmetry sides, tets of at
     /// most 1 voxel): k −20.2, −17.0, −14.7, −13.4 % from the exact h³/(12 H) at gaps 8, 12, 16,
     /// 24 (Gauss linear or leastSquares gradients, non-orthogonal correctors, limited
@@ -73,7 +76,7 @@ impl Default for TetMesh {
         TetMesh {
             smoothing_sigma: 1.0,
             preserve_volume: true,
-            dual: true,
+            dual: false,
             gmsh: GmshOptions::default(),
             grid_clearance: 0.2,
             clean: Some(CleanOptions::default()),

@@ -12,6 +12,36 @@ fn poretrap_parts(dir: &Path, args: &[&str]) -> (bool, String) {
     (o.ok(), o.log())
 }
 
+/// False (with a note) when OpenFOAM is not installed: the tests below then skip.
+fn have_openfoam() -> bool {
+    let found = poretrap::proc::probe::find_on_path("simpleFoam", None).is_some();
+    if !found {
+        println!("skipping: simpleFoam not on PATH (apt-get install openfoam)");
+    }
+    found
+}
+
+/// `sc.mhd` in `dir`: one simple-cubic cell, c = 0.125, `n`³ voxels of 10 µm.
+fn sc_cell(dir: &Path, n: usize) {
+    let n = n.to_string();
+    let (ok, log) = poretrap_parts(
+        dir,
+        &[
+            "generate",
+            "sc-array",
+            "--solid-fraction",
+            "0.125",
+            "--cell-voxels",
+            &n,
+            "--voxel-size",
+            "10 um",
+            "--out",
+            "sc.mhd",
+        ],
+    );
+    assert!(ok, "{log}");
+}
+
 fn k_of(dir: &Path, run: &str) -> f64 {
     let text = std::fs::read_to_string(dir.join(run).join("results.json")).unwrap();
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
@@ -20,28 +50,12 @@ fn k_of(dir: &Path, run: &str) -> f64 {
 
 #[test]
 fn native_and_openfoam_agree_on_an_sc_cell() {
-    if poretrap::proc::probe::find_on_path("simpleFoam", None).is_none() {
-        println!("skipping: simpleFoam not on PATH (apt-get install openfoam)");
+    if !have_openfoam() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let (ok, log) = poretrap_parts(
-        d,
-        &[
-            "generate",
-            "sc-array",
-            "--solid-fraction",
-            "0.125",
-            "--cell-voxels",
-            "24",
-            "--voxel-size",
-            "10 um",
-            "--out",
-            "sc.mhd",
-        ],
-    );
-    assert!(ok, "{log}");
+    sc_cell(d, 24);
     for solver in ["native", "openfoam"] {
         std::fs::write(
             d.join(format!("{solver}.yaml")),
@@ -82,8 +96,7 @@ fn native_and_openfoam_agree_on_an_sc_cell() {
 /// with the iterations; the log too, unless --quiet), and the interval table carries each re-solve's k.
 #[test]
 fn a_coupled_openfoam_run_warm_starts_its_re_solves() {
-    if poretrap::proc::probe::find_on_path("simpleFoam", None).is_none() {
-        println!("skipping: simpleFoam not on PATH (apt-get install openfoam)");
+    if !have_openfoam() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
@@ -158,28 +171,12 @@ fn a_coupled_openfoam_run_warm_starts_its_re_solves() {
 /// keeps the case.
 #[test]
 fn an_openfoam_run_stopped_by_max_iterations_is_an_error_not_a_result() {
-    if poretrap::proc::probe::find_on_path("simpleFoam", None).is_none() {
-        println!("skipping: simpleFoam not on PATH (apt-get install openfoam)");
+    if !have_openfoam() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let (ok, log) = poretrap_parts(
-        d,
-        &[
-            "generate",
-            "sc-array",
-            "--solid-fraction",
-            "0.125",
-            "--cell-voxels",
-            "12",
-            "--voxel-size",
-            "10 um",
-            "--out",
-            "sc.mhd",
-        ],
-    );
-    assert!(ok, "{log}");
+    sc_cell(d, 12);
     std::fs::write(
         d.join("capped.yaml"),
         "version: 1\nname: sc\nimage: { path: sc.mhd }\nflow:\n  solver: openfoam\n  sides: symmetry\n  max_iterations: 7\n",

@@ -251,13 +251,14 @@ pub fn to_voxels(dims: Dims, cells: &[usize], values: &[Vec3]) -> Vec<Vec3> {
 
 /// Cell values onto the voxel grid by cell centre (unstructured meshes): each voxel gets the
 /// mean of the cells whose centre (m, origin at the image corner) lies in it; voxels holding no
-/// centre get zero (grain, or pore the smoothed surface left outside the mesh).
+/// centre get zero (grain, or pore the smoothed surface left outside the mesh). Also returns,
+/// per voxel, whether it holds a centre (what [`fill_empty_pore_voxels`] starts from).
 pub fn to_voxels_by_centre(
     dims: Dims,
     voxel_size: f64,
     centres: &[Vec3],
     values: &[Vec3],
-) -> Vec<Vec3> {
+) -> (Vec<Vec3>, Vec<bool>) {
     let mut grid = vec![[0.0; 3]; volume(dims)];
     let mut count = vec![0u32; volume(dims)];
     for (c, v) in centres.iter().zip(values) {
@@ -275,7 +276,7 @@ pub fn to_voxels_by_centre(
             *g = g.map(|x| x / c as f64);
         }
     }
-    grid
+    (grid, count.iter().map(|&c| c > 0).collect())
 }
 
 /// Fills the pore voxels that hold no cell centre (`to_voxels_by_centre` left them zero) with
@@ -341,18 +342,6 @@ pub fn fill_empty_pore_voxels(
     }
 }
 
-/// Which voxels hold at least one of `centres` (m, origin at the image corner).
-pub fn voxels_with_centres(dims: Dims, voxel_size: f64, centres: &[Vec3]) -> Vec<bool> {
-    let mut has = vec![false; volume(dims)];
-    for c in centres {
-        let ijk: [usize; 3] = std::array::from_fn(|d| {
-            ((c[d] / voxel_size).floor().max(0.0) as usize).min(dims[d] - 1)
-        });
-        has[ijk[0] + dims[0] * (ijk[1] + dims[1] * ijk[2])] = true;
-    }
-    has
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -398,7 +387,7 @@ mod tests {
         assert_eq!(grid[3], [2.0, 0.0, 0.0]);
         assert_eq!(grid[0], [0.0; 3]);
         // Two tets in voxel (1, 0, 0) of a 2 um grid, one in (0, 1, 0).
-        let grid = to_voxels_by_centre(
+        let (grid, _) = to_voxels_by_centre(
             [2, 2, 1],
             2e-6,
             &[
@@ -415,13 +404,12 @@ mod tests {
         // Voxel (1, 1, 0) is pore with no centre: it takes the mean of its two filled face
         // neighbours; the grain voxel (0, 0, 0) stays zero.
         let centres = [[2.5e-6, 1e-6, 1e-6], [1e-6, 3e-6, 1e-6]];
-        let mut g = to_voxels_by_centre(
+        let (mut g, mut filled) = to_voxels_by_centre(
             [2, 2, 1],
             2e-6,
             &centres,
             &[[1.0, 0.0, 0.0], [5.0, 0.0, 0.0]],
         );
-        let mut filled = voxels_with_centres([2, 2, 1], 2e-6, &centres);
         assert_eq!(filled, vec![false, true, true, false]);
         fill_empty_pore_voxels(
             [2, 2, 1],

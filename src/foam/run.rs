@@ -664,8 +664,8 @@ pub async fn run_case(
         );
         let u = results::read_vector_field(&time_dir.join("U"), mesh.cells).map_err(res)?;
         let c = results::read_vector_field(&time_dir.join("C"), mesh.cells).map_err(res)?;
-        let mut grid = results::to_voxels_by_centre(case.dims, case.voxel_size, &c, &u);
-        let mut filled = results::voxels_with_centres(case.dims, case.voxel_size, &c);
+        let (mut grid, mut filled) =
+            results::to_voxels_by_centre(case.dims, case.voxel_size, &c, &u);
         results::fill_empty_pore_voxels(case.dims, &mut grid, &mut filled, &case.flowing, 3);
         grid
     };

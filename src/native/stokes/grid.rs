@@ -16,7 +16,8 @@
 //! `d` is the same-component face of `nbr[d]`; it couples iff that face is an unknown.
 
 use super::error::StokesError;
-use super::{Drive, Sides, StokesParams};
+use super::wall_closure::{DuctFactors, Run};
+use super::{Drive, Sides, StokesParams, WallClosure};
 use crate::geom::{linear, Dims};
 use crate::image::voxel::PoreMask;
 
@@ -70,6 +71,8 @@ pub(crate) struct Grid {
     pub dropped: usize,
     /// Periodic direction of length 1: the face wraps onto its own cell (no gradient, no flux).
     pub self_wrap: [bool; 3],
+    /// Viscous diagonal added by the wall closure to each face (0 with `WallClosure::Linear`).
+    pub wall_extra: Vec<[f32; 3]>,
 }
 
 impl Grid {
@@ -100,7 +103,19 @@ impl Grid {
 
     /// Approximate bytes held by the grid.
     pub fn bytes(&self) -> usize {
-        self.n * (4 + 24 + 4)
+        self.n * (4 + 24 + 4 + 12)
+    }
+
+    /// Viscous diagonal of face `c` of cell `i` (0 if not an unknown).
+    #[inline(always)]
+    pub fn diag(&self, i: usize, c: usize) -> f64 {
+        0.5 * self.d2(i, c) as f64 + unsafe { self.wall_extra.get_unchecked(i)[c] } as f64
+    }
+
+    /// The same in f32 (multigrid).
+    #[inline(always)]
+    pub fn diag32(&self, i: usize, c: usize) -> f32 {
+        0.5 * self.d2(i, c) as f32 + unsafe { self.wall_extra.get_unchecked(i)[c] }
     }
 
     /// Twice the viscous diagonal of face `c` of cell `i` (0 if not an unknown).
@@ -258,6 +273,7 @@ impl Grid {
             q != NONE && !ghost_of(o)
         };
         // stencil: neighbour bits and diagonal
+        let mut walls2 = vec![[[0u8; 2]; 3]; n];
         for idx in 0..n {
             let cc = [
                 coord[idx][0] as usize,
@@ -270,6 +286,8 @@ impl Grid {
                 }
                 let half = m[idx] & half_bit(c) != 0;
                 let mut dg2: u32 = 0; // twice the diagonal
+                let mut wl2: u32 = 0; // twice the part of it from no-slip walls across the face
+                let mut wall_dirs: u8 = 0; // directions in which those walls are
                 for d in 0..6 {
                     let t = d / 2;
                     let w2: u32 = if half && t != c { 1 } else { 2 }; // twice the weight
@@ -296,6 +314,8 @@ impl Grid {
                         // inlet/outlet face: a side of the sample or a solid voxel of the slice
                         if o.is_some() || matches!(params.sides, Sides::Wall | Sides::Periodic) {
                             dg2 += 2 * w2; // wall half a voxel away
+                            wl2 += 2 * w2;
+                            wall_dirs |= 1 << d;
                         }
                         continue;
                     }
@@ -305,7 +325,11 @@ impl Grid {
                                 dg2 += 2 * w2; // no tangential velocity on inlet/outlet planes
                             } else {
                                 match params.sides {
-                                    Sides::Wall | Sides::Periodic => dg2 += 2 * w2,
+                                    Sides::Wall | Sides::Periodic => {
+                                        dg2 += 2 * w2;
+                                        wl2 += 2 * w2;
+                                        wall_dirs |= 1 << d;
+                                    }
                                     Sides::Symmetry => {}
                                 }
                             }
@@ -316,6 +340,8 @@ impl Grid {
                                     dg2 += 2 * w2; // tangential on the outlet plane
                                 } else {
                                     dg2 += w2; // neighbour face is a fluid|solid wall face: u_c = 0 there
+                                    wl2 += w2;
+                                    wall_dirs |= 1 << d;
                                 }
                             } else {
                                 // X1 = P+d solid; X2 = (P-e_c)+d decides wall face vs. wall at h/2
@@ -323,8 +349,12 @@ impl Grid {
                                 let x2_fluid = pw.map(&fluid_at).unwrap_or(false);
                                 if x2_fluid {
                                     dg2 += w2;
+                                    wl2 += w2;
+                                    wall_dirs |= 1 << d;
                                 } else {
                                     dg2 += 2 * w2;
+                                    wl2 += 2 * w2;
+                                    wall_dirs |= 1 << d;
                                 }
                             }
                         }
@@ -336,8 +366,18 @@ impl Grid {
                     ));
                 }
                 m[idx] |= dg2 << (DIAG_SHIFT + 5 * c);
+                walls2[idx][c] = [wl2 as u8, wall_dirs];
             }
         }
+        let wall_extra = match params.wall_closure {
+            WallClosure::Linear => vec![[0.0f32; 3]; n + 1],
+            WallClosure::LocalDuct => {
+                let mut extra = duct_closure(&nbr, &m, &walls2, &mut DuctFactors::default());
+                extra.push([0.0; 3]);
+                extra
+            }
+        };
+        drop(walls2);
         let n_fluid = (0..n).filter(|&i| m[i] & GHOST == 0).count();
         // the dummy cell: index n, no unknowns, every missing neighbour points at it, so that
         // kernels read a zero instead of branching
@@ -365,8 +405,71 @@ impl Grid {
             mask: m,
             dropped: n_pore - n_keep,
             self_wrap: [0, 1, 2].map(|c| periodic[c] && ext[c] == 1),
+            wall_extra,
         })
     }
+}
+
+/// The extra viscous diagonal of every face from the local-duct closure (`wall_closure.rs`):
+/// per component c, the runs of c-faces along the two transverse directions give each face its
+/// local duct, whose factor scales the face's wall terms.
+fn duct_closure(
+    nbr: &[[u32; 6]],
+    m: &[u32],
+    walls2: &[[[u8; 2]; 3]],
+    factors: &mut DuctFactors,
+) -> Vec<[f32; 3]> {
+    let n = m.len();
+    let mut extra = vec![[0.0f32; 3]; n];
+    let face = |q: u32, c: usize| q != NONE && m[q as usize] & active_bit(c) != 0;
+    let mut runs: [Vec<Run>; 2] = [vec![Run::open(); n], vec![Run::open(); n]];
+    let mut members: Vec<usize> = Vec::new();
+    for c in 0..3 {
+        for (slot, t) in (0..3).filter(|&t| t != c).enumerate() {
+            let (lo, hi) = (2 * t, 2 * t + 1);
+            let runs = &mut runs[slot];
+            for r in runs.iter_mut() {
+                *r = Run::open();
+            }
+            for start in 0..n {
+                if m[start] & active_bit(c) == 0 || face(nbr[start][lo], c) {
+                    continue;
+                }
+                members.clear();
+                let mut f = start;
+                loop {
+                    members.push(f);
+                    let q = nbr[f][hi];
+                    if !face(q, c) || q as usize == start {
+                        break;
+                    }
+                    f = q as usize;
+                }
+                // a run that ends without a wall (a symmetry side, the inlet/outlet plane where
+                // the tangential velocity is odd) continues as its mirror image
+                let wall_lo = walls2[start][c][1] & (1 << lo) != 0;
+                let wall_hi = walls2[f][c][1] & (1 << hi) != 0;
+                let len = members.len();
+                for (p, &fi) in members.iter().enumerate() {
+                    runs[fi] = match (wall_lo, wall_hi) {
+                        (true, true) => Run::walls(len, p),
+                        (false, true) => Run::walls(2 * len, len + p),
+                        (true, false) => Run::walls(2 * len, p),
+                        (false, false) => Run::open(),
+                    };
+                }
+            }
+        }
+        for i in 0..n {
+            let w2 = walls2[i][c][0];
+            if w2 == 0 || m[i] & active_bit(c) == 0 {
+                continue;
+            }
+            let g = factors.factor(runs[0][i], runs[1][i]);
+            extra[i][c] = (g - 1.0) * 0.5 * w2 as f32;
+        }
+    }
+    extra
 }
 
 /// Pore voxels that lie on a face-connected path carrying flow along `axis`: connected to both

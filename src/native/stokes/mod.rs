@@ -67,12 +67,15 @@ mod field;
 mod grid;
 mod krylov;
 mod multigrid;
+#[cfg(test)]
+mod narrow_tests;
 mod operator;
 mod par;
 mod sampler;
 mod schur;
 #[cfg(test)]
 mod tests;
+mod wall_closure;
 
 use std::time::Instant;
 
@@ -106,6 +109,28 @@ pub enum Sides {
     Periodic,
 }
 
+/// No-slip term of the face velocities next to a wall (`wall_closure.rs`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WallClosure {
+    /// Coefficients from the exact Poiseuille flow of the local rectangular gap: exact for plane
+    /// channels and ducts at any width, the default.
+    #[default]
+    LocalDuct,
+    /// The standard ghost value (linear profile to the wall): converges to the same k as the
+    /// grid is refined, but 1–4-voxel throats are far too conductive at one cell per voxel.
+    Linear,
+}
+
+impl WallClosure {
+    pub fn name(self) -> &'static str {
+        match self {
+            WallClosure::LocalDuct => "local_duct",
+            WallClosure::Linear => "linear",
+        }
+    }
+}
+
 /// Parameters of one solve.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StokesParams {
@@ -119,6 +144,8 @@ pub struct StokesParams {
     pub max_iterations: usize,
     /// Fully fluid slices added before the inlet and after the outlet (pressure drop only).
     pub buffer_slices: usize,
+    /// No-slip closure at the walls.
+    pub wall_closure: WallClosure,
 }
 
 impl Default for StokesParams {
@@ -131,6 +158,7 @@ impl Default for StokesParams {
             tolerance: 1e-6,
             max_iterations: 20_000,
             buffer_slices: 0,
+            wall_closure: WallClosure::LocalDuct,
         }
     }
 }

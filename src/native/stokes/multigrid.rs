@@ -50,16 +50,6 @@ pub(crate) trait Stencil<const NC: usize>: Sync {
 
 pub(crate) struct Fine<'a>(pub &'a Grid);
 
-static INV_HALF: [f32; 32] = {
-    let mut t = [0.0f32; 32];
-    let mut k = 1;
-    while k < 32 {
-        t[k] = 2.0 / k as f32;
-        k += 1;
-    }
-    t
-};
-
 impl Stencil<3> for Fine<'_> {
     fn n(&self) -> usize {
         self.0.n
@@ -68,17 +58,20 @@ impl Stencil<3> for Fine<'_> {
         if self.0.mask[i] & active_bit(c) == 0 {
             0.0
         } else {
-            0.5 * self.0.d2(i, c) as f32
+            self.0.diag32(i, c)
         }
     }
     #[inline(always)]
     fn inv_diag(&self, i: usize) -> [f32; 3] {
         let g = self.0;
-        [
-            INV_HALF[g.d2(i, 0) as usize],
-            INV_HALF[g.d2(i, 1) as usize],
-            INV_HALF[g.d2(i, 2) as usize],
-        ]
+        [0, 1, 2].map(|c| {
+            let d = g.diag32(i, c);
+            if d > 0.0 {
+                1.0 / d
+            } else {
+                0.0
+            }
+        })
     }
     #[inline(always)]
     fn apply3(&self, i: usize, z: &[f32]) -> [f32; 3] {
@@ -100,7 +93,7 @@ impl Stencil<3> for Fine<'_> {
                 }
             }
             let hw = if m & half_bit(c) != 0 { 0.5 } else { 1.0 };
-            y[c] = 0.5 * g.d2(i, c) as f32 * z[off + i] - along - hw * trans;
+            y[c] = g.diag32(i, c) * z[off + i] - along - hw * trans;
         }
         y
     }

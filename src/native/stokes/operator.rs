@@ -87,7 +87,7 @@ pub(crate) fn k_row<S: Src + ?Sized>(g: &Grid, i: usize, x: &S) -> [f64; 4] {
         } else {
             pi - x.at(3 * n + nb[2 * c] as usize)
         };
-        let s = 0.5 * g.d2(i, c) as f64 * xi - along - hw * trans + grad;
+        let s = g.diag(i, c) * xi - along - hw * trans + grad;
         y[c] = if m & active_bit(c) != 0 { s } else { 0.0 };
         if !g.self_wrap[c] {
             div += xi - x.at(off + nb[2 * c + 1] as usize);

@@ -37,6 +37,7 @@ fn params(drive: Drive, sides: Sides) -> StokesParams {
         tolerance: 1e-6,
         max_iterations: 5000,
         buffer_slices: 0,
+        wall_closure: WallClosure::default(),
     }
 }
 

@@ -1,0 +1,80 @@
+//! The wall closure in narrow gaps at one cell per voxel, against exact references: plane
+//! channels, square ducts (Shah & London's C = 0.0351443), and staircase tubes against the same
+//! staircase refined.
+
+use super::tests::mask_from;
+use super::*;
+use crate::geom::Axis;
+use crate::image::resample::upsample_mask;
+
+fn params(closure: WallClosure) -> StokesParams {
+    StokesParams {
+        axis: Axis::X,
+        drive: Drive::PressureDrop { pa: 1.0 },
+        sides: Sides::Wall,
+        viscosity: 1.0,
+        tolerance: 1e-9,
+        max_iterations: 5000,
+        buffer_slices: 0,
+        wall_closure: closure,
+    }
+}
+
+/// Flow rate per unit pressure gradient in units of the voxel edge 1 (μ = 1): k · cross-section.
+fn conductance(mask: &PoreMask, closure: WallClosure) -> f64 {
+    let f = solve(mask, &params(closure), None, &mut |_| {}).expect("solve");
+    assert!(f.converged);
+    let h = mask.voxel_size;
+    f.permeability_m2 * (mask.dims[1] * mask.dims[2]) as f64 * h * h
+}
+
+#[test]
+fn plane_channels_of_two_to_eight_voxels_are_exact() {
+    for gap in [1usize, 2, 3, 4, 8] {
+        // periodic in z is not needed: a wide channel (40) with wall sides, per unit width
+        // measured on the middle by taking the difference of two widths
+        let q = |w: usize| {
+            let mask = mask_from([4, gap + 2, w], 1.0, |_, j, _| j >= 1 && j <= gap);
+            conductance(&mask, WallClosure::LocalDuct)
+        };
+        let per_width = (q(60) - q(40)) / 20.0;
+        let exact = (gap as f64).powi(3) / 12.0;
+        let err = per_width / exact - 1.0;
+        eprintln!("channel {gap}: {err:+.5}");
+        assert!(err.abs() < 0.01, "gap {gap}: {err}");
+    }
+}
+
+#[test]
+fn square_ducts_against_the_exact_duct() {
+    for (s, tol) in [(1usize, 0.10), (2, 0.10), (3, 0.05), (4, 0.03), (6, 0.02)] {
+        let mask = mask_from([6, s + 2, s + 2], 1.0, |_, j, k| {
+            (1..=s).contains(&j) && (1..=s).contains(&k)
+        });
+        let exact = 0.0351443 * (s as f64).powi(4);
+        let new = conductance(&mask, WallClosure::LocalDuct) / exact - 1.0;
+        let old = conductance(&mask, WallClosure::Linear) / exact - 1.0;
+        eprintln!("duct {s}: local duct {new:+.5}, linear {old:+.5}");
+        assert!(new.abs() < tol, "duct {s}: {new}");
+    }
+}
+
+#[test]
+fn staircase_tubes_against_the_refined_staircase() {
+    for r in [2.0f64, 3.0, 4.0, 5.0, 6.0] {
+        let n = 2 * r.ceil() as usize + 2;
+        let c = n as f64 / 2.0;
+        let mask = mask_from([2, n, n], 1.0, |_, j, k| {
+            (j as f64 + 0.5 - c).powi(2) + (k as f64 + 0.5 - c).powi(2) < r * r
+        });
+        let fine = |f: usize| conductance(&upsample_mask(&mask, f), WallClosure::Linear);
+        let (q4, q8) = (fine(4), fine(8));
+        let staircase = q8 + (q8 - q4) / 3.0;
+        let new = conductance(&mask, WallClosure::LocalDuct) / staircase - 1.0;
+        let old = conductance(&mask, WallClosure::Linear) / staircase - 1.0;
+        let circle = staircase / (std::f64::consts::PI * r.powi(4) / 8.0) - 1.0;
+        eprintln!(
+            "tube {r}: local duct {new:+.5}, linear {old:+.5} (staircase vs circle {circle:+.4})"
+        );
+    }
+}

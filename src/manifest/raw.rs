@@ -194,6 +194,20 @@ pub enum FlowMeshName {
     Gmsh,
 }
 
+/// The native solver's no-slip closure at the walls.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum WallClosureName {
+    /// Wall coefficients from the exact Poiseuille flow of the local rectangular gap: plane
+    /// channels and ducts exact at any width, so 1-4-voxel throats are resolved at one cell per
+    /// voxel (the default).
+    #[default]
+    LocalDuct,
+    /// The standard ghost value (a linear profile to the wall): right for resolved boundary
+    /// layers, far too conductive in throats a few voxels across (kept for comparison).
+    Linear,
+}
+
 /// Flow axis, or `all` for the three diagonal permeabilities.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema, Default)]
 #[serde(rename_all = "lowercase")]
@@ -292,6 +306,9 @@ pub struct FlowSection {
     #[serde(default = "default_refine", deserialize_with = "deserialize_refine")]
     #[schemars(range(min = 1))]
     pub refine: usize,
+    /// The native solver's no-slip closure: local_duct (default) or linear.
+    #[serde(default)]
+    pub wall_closure: WallClosureName,
 }
 
 fn default_refine() -> usize {
@@ -350,6 +367,7 @@ impl Default for FlowSection {
             openfoam_dir: None,
             mesh: FlowMeshName::default(),
             refine: default_refine(),
+            wall_closure: WallClosureName::default(),
         }
     }
 }

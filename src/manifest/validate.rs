@@ -6,6 +6,7 @@ use crate::geom::Axis;
 use crate::image::raw::{ByteOrder, SampleType};
 use crate::image::read::ReadOptions;
 use crate::image::segment::Segmentation;
+use crate::native::stokes::WallClosure;
 use crate::pipeline::plan::{
     FlowDrive, FlowMeshKind, FlowPlan, FlowSolverKind, ImagePlan, Plan, SideCondition,
 };
@@ -256,5 +257,9 @@ fn validate_flow(flow: &FlowSection, base: &Path) -> Result<FlowPlan, String> {
             FlowMeshName::Gmsh => FlowMeshKind::Gmsh,
         },
         refine: flow.refine,
+        wall_closure: match flow.wall_closure {
+            WallClosureName::LocalDuct => WallClosure::LocalDuct,
+            WallClosureName::Linear => WallClosure::Linear,
+        },
     })
 }

@@ -129,6 +129,7 @@ pub fn stokes_params(flow: &FlowPlan, axis: Axis) -> StokesParams {
         viscosity: flow.viscosity,
         tolerance: flow.tolerance,
         max_iterations: flow.max_iterations,
+        wall_closure: flow.wall_closure,
         ..StokesParams::default()
     }
 }

@@ -116,6 +116,8 @@ pub struct FlowPlan {
     /// Flow cells per voxel edge (>= 1): each voxel is split into refine³ cells of the flow
     /// grid (flow-only runs; the native solver and OpenFOAM's voxel mesh).
     pub refine: usize,
+    /// The native solver's no-slip closure at the walls.
+    pub wall_closure: crate::native::stokes::WallClosure,
 }
 
 /// How OpenFOAM's mesh is made.

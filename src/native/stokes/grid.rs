@@ -273,7 +273,7 @@ impl Grid {
             q != NONE && !ghost_of(o)
         };
         // stencil: neighbour bits and diagonal
-        let mut walls2 = vec![[[0u8; 2]; 3]; n];
+        let mut walls2 = vec![[[0u8; 3]; 3]; n];
         for idx in 0..n {
             let cc = [
                 coord[idx][0] as usize,
@@ -288,6 +288,7 @@ impl Grid {
                 let mut dg2: u32 = 0; // twice the diagonal
                 let mut wl2: u32 = 0; // twice the part of it from no-slip walls across the face
                 let mut wall_dirs: u8 = 0; // directions in which those walls are
+                let mut wf2: u32 = 0; // of which walls that are a fluid|solid face a voxel away
                 for d in 0..6 {
                     let t = d / 2;
                     let w2: u32 = if half && t != c { 1 } else { 2 }; // twice the weight
@@ -341,6 +342,7 @@ impl Grid {
                                 } else {
                                     dg2 += w2; // neighbour face is a fluid|solid wall face: u_c = 0 there
                                     wl2 += w2;
+                                    wf2 += w2;
                                     wall_dirs |= 1 << d;
                                 }
                             } else {
@@ -350,6 +352,7 @@ impl Grid {
                                 if x2_fluid {
                                     dg2 += w2;
                                     wl2 += w2;
+                                    wf2 += w2;
                                     wall_dirs |= 1 << d;
                                 } else {
                                     dg2 += 2 * w2;
@@ -366,7 +369,7 @@ impl Grid {
                     ));
                 }
                 m[idx] |= dg2 << (DIAG_SHIFT + 5 * c);
-                walls2[idx][c] = [wl2 as u8, wall_dirs];
+                walls2[idx][c] = [wl2 as u8, wall_dirs, wf2 as u8];
             }
         }
         let wall_extra = match params.wall_closure {
@@ -416,7 +419,7 @@ impl Grid {
 fn duct_closure(
     nbr: &[[u32; 6]],
     m: &[u32],
-    walls2: &[[[u8; 2]; 3]],
+    walls2: &[[[u8; 3]; 3]],
     factors: &mut DuctFactors,
 ) -> Vec<[f32; 3]> {
     let n = m.len();
@@ -466,7 +469,11 @@ fn duct_closure(
                 continue;
             }
             let g = factors.factor(runs[0][i], runs[1][i]);
-            extra[i][c] = (g - 1.0) * 0.5 * w2 as f32;
+            // a wall face a voxel away (coefficient 1 in the linear closure) ends the run in the
+            // face's plane at the solid cube's edge, half a voxel away, as the duct model has it:
+            // it counts as a half-voxel wall (coefficient 2) before the duct factor
+            let total = w2 as f32 + walls2[i][c][2] as f32;
+            extra[i][c] = 0.5 * (g * total - w2 as f32);
         }
     }
     extra

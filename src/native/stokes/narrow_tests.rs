@@ -61,7 +61,14 @@ fn square_ducts_against_the_exact_duct() {
 
 #[test]
 fn staircase_tubes_against_the_refined_staircase() {
-    for r in [2.0f64, 3.0, 4.0, 5.0, 6.0] {
+    for (r, tol) in [
+        (2.0f64, 0.10),
+        (3.0, 0.05),
+        (4.0, 0.05),
+        (5.0, 0.05),
+        (6.0, 0.05),
+        (10.0, 0.03),
+    ] {
         let n = 2 * r.ceil() as usize + 2;
         let c = n as f64 / 2.0;
         let mask = mask_from([2, n, n], 1.0, |_, j, k| {
@@ -77,4 +84,23 @@ fn staircase_tubes_against_the_refined_staircase() {
             "tube {r}: local duct {new:+.5}, linear {old:+.5} (staircase vs circle {circle:+.4})"
         );
     }
+}
+
+/// A 2×2 duct stepping one voxel sideways every 3 voxels: the steps are where the closure is
+/// least exact (the rectangle model sees the 1-voxel window at each step). Against the refined
+/// staircase (linear closure 2×, 4×, 8×, Richardson with the order of the last three).
+#[test]
+fn zigzag_duct_against_the_refined_staircase() {
+    let mask = mask_from([12, 7, 4], 1.0, |i, j, k| {
+        let off = (i / 3) % 2;
+        (1 + off..3 + off).contains(&j) && (1..3).contains(&k)
+    });
+    let fine = |f: usize| conductance(&upsample_mask(&mask, f), WallClosure::Linear);
+    let (q2, q4, q8) = (fine(2), fine(4), fine(8));
+    let p = ((q2 - q4) / (q4 - q8)).log2();
+    let limit = q8 - (q4 - q8) / (2f64.powf(p) - 1.0);
+    let new = conductance(&mask, WallClosure::LocalDuct) / limit - 1.0;
+    let old = conductance(&mask, WallClosure::Linear) / limit - 1.0;
+    eprintln!("zigzag: local duct {new:+.4}, linear {old:+.4} (order {p:.2})");
+    assert!(new.abs() < 0.15, "zigzag: {new}");
 }

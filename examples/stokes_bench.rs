@@ -14,7 +14,7 @@ use std::time::Instant;
 
 use poretrap::geom::{linear, Axis};
 use poretrap::image::voxel::PoreMask;
-use poretrap::native::stokes::{solve, Drive, FluidField, Sides, StokesParams};
+use poretrap::native::stokes::{solve, Drive, FluidField, Sides, StokesParams, WallClosure};
 use rayon::prelude::*;
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -92,6 +92,7 @@ fn params(axis: Axis, drive: Drive, sides: Sides) -> StokesParams {
         tolerance: 1e-6,
         max_iterations: 20000,
         buffer_slices: 0,
+        wall_closure: WallClosure::default(),
     }
 }
 

@@ -83,6 +83,7 @@ fn staircase_tubes_against_the_refined_staircase() {
         eprintln!(
             "tube {r}: local duct {new:+.5}, linear {old:+.5} (staircase vs circle {circle:+.4})"
         );
+        assert!(new.abs() < tol, "tube {r}: {new}");
     }
 }
 

@@ -87,6 +87,21 @@ fn sc_40(c: f64, kk: f64) {
     assert!(f.iterations < 100, "iterations {}", f.iterations);
 }
 
+#[test]
+fn sc_40_c0027() {
+    sc_40(0.027, 2.008);
+}
+
+#[test]
+fn sc_40_c0125() {
+    sc_40(0.125, 4.292);
+}
+
+#[test]
+fn sc_40_c0343() {
+    sc_40(0.343, 15.4);
+}
+
 /// The same staircase sphere refined (linear closure, 2× and 4×, Richardson with the measured
 /// order 1.16): the local-duct closure at one cell per voxel is within 2 % of it.
 #[test]

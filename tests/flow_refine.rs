@@ -65,9 +65,11 @@ fn channel(d: &Path) {
     assert!(o.ok(), "{}", o.log());
 }
 
+/// The native solver with the linear wall closure, the discretisation OpenFOAM's voxel route
+/// shares (the local-duct default is exact on this channel at any refinement: tested below).
 fn channel_yaml(solver: &str, refine: usize) -> String {
     format!(
-        "version: 1\nname: ch\nimage: {{ path: ch.mhd }}\nflow:\n  solver: {solver}\n  sides: symmetry\n  tolerance: 1e-9\n  refine: {refine}\n"
+        "version: 1\nname: ch\nimage: {{ path: ch.mhd }}\nflow:\n  solver: {solver}\n  sides: symmetry\n  tolerance: 1e-9\n  refine: {refine}\n  wall_closure: linear\n"
     )
 }
 
@@ -117,6 +119,26 @@ fn native_refine_splits_the_grid_not_the_geometry_and_quarters_the_wall_error() 
     assert!(plan.contains("refine: 1"), "{plan}");
 }
 
+/// The default local-duct closure is exact on the plane channel at one cell per voxel and stays
+/// exact when the voxels are split (the flow rate is the sum of face averages).
+#[test]
+fn native_local_duct_closure_is_exact_on_the_channel_at_every_refinement() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    channel(d);
+    let exact = 16e-12 / 12.0 * 4.0 / 6.0;
+    for refine in [1, 2] {
+        let yaml = channel_yaml("native", refine).replace("  wall_closure: linear\n", "");
+        let r = run(d, &format!("duct_r{refine}"), &yaml);
+        let err = k(&r) / exact - 1.0;
+        eprintln!("local duct channel refine {refine}: {err:+e}");
+        // measured -2.5e-8 and -4.1e-6 (the open side is a 48-cell rectangle in the model)
+        assert!(err.abs() < 2e-5, "refine {refine}: {err}");
+        let plan = std::fs::read_to_string(d.join(format!("duct_r{refine}/plan.yaml"))).unwrap();
+        assert!(plan.contains("wall_closure: local_duct"), "{plan}");
+    }
+}
+
 /// The zigzag of tests/openfoam_voxel.rs: a 2 x 2 duct stepping one voxel sideways every 3
 /// voxels, 12 x 8 x 4 voxels of 1 µm, as a raw u8 file (0 pore, 1 solid).
 fn zigzag(d: &Path) {
@@ -136,7 +158,7 @@ fn zigzag(d: &Path) {
 
 fn zigzag_yaml(solver: &str, refine: usize) -> String {
     format!(
-        "version: 1\nname: zigzag\nimage: {{ path: zigzag.raw, dims: [12, 8, 4], voxel_size: 1 um }}\nflow:\n  solver: {solver}\n  sides: wall\n  tolerance: 1e-9\n  refine: {refine}\n"
+        "version: 1\nname: zigzag\nimage: {{ path: zigzag.raw, dims: [12, 8, 4], voxel_size: 1 um }}\nflow:\n  solver: {solver}\n  sides: wall\n  tolerance: 1e-9\n  refine: {refine}\n  wall_closure: linear\n"
     )
 }
 

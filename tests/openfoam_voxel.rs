@@ -398,8 +398,10 @@ fn sc_cell_c0216_timing() {
 /// Native and OpenFOAM on throats one and two voxels wide (`zigzag`: a 2 x 2 duct that steps
 /// one voxel sideways every `3 r` voxels, refined by r).
 fn native_k(m: &PoreMask) -> f64 {
-    use poretrap::native::stokes::{solve, Drive, Sides, StokesParams};
+    use poretrap::native::stokes::{solve, Drive, Sides, StokesParams, WallClosure};
+    // the linear closure: the discretisation OpenFOAM's voxel route shares
     let params = StokesParams {
+        wall_closure: WallClosure::Linear,
         axis: Axis::X,
         drive: Drive::PressureDrop { pa: 1.0 },
         sides: Sides::Wall,

@@ -309,6 +309,22 @@ pub struct FlowSection {
     /// The native solver's no-slip closure: local_duct (default) or linear.
     #[serde(default)]
     pub wall_closure: WallClosureName,
+    /// Probe sub-volumes on which k's discretisation error is estimated (each solved at refine
+    /// r and 2r; 0 = no estimate). Default 4.
+    #[serde(default = "default_resolution_probes")]
+    #[schemars(range(max = 16))]
+    pub resolution_probes: usize,
+    /// `run` warns when k's estimated discretisation error exceeds this, relative. Default 0.03.
+    #[serde(default = "default_resolution_tolerance")]
+    pub resolution_tolerance: f64,
+}
+
+fn default_resolution_probes() -> usize {
+    4
+}
+
+fn default_resolution_tolerance() -> f64 {
+    0.03
 }
 
 fn default_refine() -> usize {
@@ -368,6 +384,8 @@ impl Default for FlowSection {
             mesh: FlowMeshName::default(),
             refine: default_refine(),
             wall_closure: WallClosureName::default(),
+            resolution_probes: default_resolution_probes(),
+            resolution_tolerance: default_resolution_tolerance(),
         }
     }
 }

@@ -226,6 +226,15 @@ fn validate_flow(flow: &FlowSection, base: &Path) -> Result<FlowPlan, String> {
     if flow.refine > 1 && flow.mesh == FlowMeshName::Gmsh {
         return Err(format!("flow.refine: {} splits voxels into cells of the voxel grid; flow.mesh: gmsh meshes the smoothed pore surface with its own cells; use flow.mesh: voxel, or remove flow.refine", flow.refine));
     }
+    if flow.resolution_probes > 16 {
+        return Err(format!("flow.resolution_probes: expected at most 16 probe sub-volumes (each costs three small solves), got {}", flow.resolution_probes));
+    }
+    if !(flow.resolution_tolerance.is_finite() && flow.resolution_tolerance > 0.0) {
+        return Err(format!(
+            "flow.resolution_tolerance: expected a positive relative error such as 0.03, got {}",
+            flow.resolution_tolerance
+        ));
+    }
     if flow.solver == FlowSolverName::Openfoam {
         if flow.sides == SidesName::Periodic {
             return Err("flow.sides: periodic sides are not available with solver openfoam (the voxel case has wall or symmetry sides); use wall or symmetry, or solver native".into());
@@ -261,5 +270,7 @@ fn validate_flow(flow: &FlowSection, base: &Path) -> Result<FlowPlan, String> {
             WallClosureName::LocalDuct => WallClosure::LocalDuct,
             WallClosureName::Linear => WallClosure::Linear,
         },
+        resolution_probes: flow.resolution_probes,
+        resolution_tolerance: flow.resolution_tolerance,
     })
 }

@@ -2,6 +2,7 @@
 //! OpenFOAM's simpleFoam on the voxel hex mesh; both give the same [`FlowOutcome`].
 
 use super::plan::{FlowDrive, FlowMeshKind, FlowPlan, FlowSolverKind, SideCondition};
+use super::resolution::{NoEstimate, ResolutionEstimate};
 use crate::coupling::openfoam::{solve_case, FoamSolve};
 use crate::foam::case::CaseSpec;
 use crate::foam::run::{CheckMeshSummary, Openfoam};
@@ -28,6 +29,10 @@ pub struct Permeability {
     pub k_m2: f64,
     #[serde(rename = "k_mD")]
     pub k_md: f64,
+    /// Estimated relative discretisation error of k (k / k_converged − 1, from probe
+    /// sub-volumes: `resolution.rs`; `flow[].resolution` has how), when estimated.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub discretisation_error: Option<f64>,
 }
 
 impl Permeability {
@@ -36,8 +41,17 @@ impl Permeability {
             axis,
             k_m2,
             k_md: k_m2 / MILLIDARCY_M2,
+            discretisation_error: None,
         }
     }
+}
+
+/// A flow's resolution estimate, or why it has none.
+#[derive(Clone, Debug, Serialize)]
+#[serde(untagged)]
+pub enum Resolution {
+    Estimated(ResolutionEstimate),
+    None(NoEstimate),
 }
 
 /// What a flow solve reports besides k.
@@ -69,6 +83,9 @@ pub struct FlowSummary {
     pub mesh: Option<MeshReport>,
     /// Wall time of the solve including meshing, s.
     pub time_s: f64,
+    /// The discretisation error of k estimated on probe sub-volumes (`resolution.rs`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resolution: Option<Resolution>,
 }
 
 /// OpenFOAM's mesh of the pore space.
@@ -204,6 +221,7 @@ pub fn outcome_of_native(field: &FluidField, refine: usize) -> FlowOutcome {
             case_dir: None,
             mesh: None,
             time_s: field.time_s,
+            resolution: None,
         },
         dims: field.dims,
         voxel_size: field.voxel_size,
@@ -332,6 +350,7 @@ pub fn outcome_of_openfoam(solve: &FoamSolve) -> FlowOutcome {
                 gmsh_script: result.gmsh_script.clone(),
             }),
             time_s: solve.time_s,
+            resolution: None,
         },
         dims: case.dims,
         voxel_size: case.voxel_size,

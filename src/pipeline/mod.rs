@@ -13,6 +13,7 @@ pub mod particle_stage;
 pub mod plan;
 pub mod post_stage;
 pub mod provenance;
+pub mod resolution;
 pub mod run;
 pub mod run_checks;
 pub mod scene_plan;

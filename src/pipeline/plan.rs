@@ -118,6 +118,10 @@ pub struct FlowPlan {
     pub refine: usize,
     /// The native solver's no-slip closure at the walls.
     pub wall_closure: crate::native::stokes::WallClosure,
+    /// Probe sub-volumes for the discretisation-error estimate (0: none).
+    pub resolution_probes: usize,
+    /// `run` warns when the estimated relative discretisation error of k exceeds this.
+    pub resolution_tolerance: f64,
 }
 
 /// How OpenFOAM's mesh is made.

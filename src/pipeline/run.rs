@@ -141,6 +141,8 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
                 outcome.clean_flow
             }
         };
+        let mut field = field;
+        attach_resolution(&mut field, &space.fluid, &plan.flow, axis, &space);
         fields.push((field, space.fluid));
     }
     let (porosity, connected_porosity, percolation_diameter_m) =
@@ -266,4 +268,42 @@ fn write_flow_outputs(out: &Path, field: &FlowOutcome, fluid: &PoreMask) -> Resu
         )?;
     }
     Ok(())
+}
+
+/// Estimates the discretisation error of `field`'s k on probe sub-volumes, records it in the
+/// permeability and the flow summary, and warns (on stderr, with the number) when it exceeds
+/// flow.resolution_tolerance.
+fn attach_resolution(
+    field: &mut FlowOutcome,
+    fluid: &crate::image::voxel::PoreMask,
+    flow: &super::plan::FlowPlan,
+    axis: crate::geom::Axis,
+    space: &PoreSpace,
+) {
+    use super::flow_stage::Resolution;
+    let dperc = *space.summary().percolation_diameter_m.get(axis);
+    let stage = Stage::start(&format!("resolution probes along {axis}"));
+    let estimate = super::resolution::estimate(fluid, flow, axis, flow.resolution_probes, dperc);
+    stage.finish();
+    match estimate {
+        Ok(e) => {
+            field.permeability.discretisation_error = Some(e.relative_error);
+            if e.relative_error.abs() > flow.resolution_tolerance {
+                eprintln!(
+                    "warning: flow along {axis}: k's estimated discretisation error is {:+.1} % (band {:+.1} to {:+.1} %, {} probes), above flow.resolution_tolerance = {} %; {}",
+                    100.0 * e.relative_error,
+                    100.0 * e.relative_error_band[0],
+                    100.0 * e.relative_error_band[1],
+                    e.probes.len(),
+                    100.0 * flow.resolution_tolerance,
+                    match e.throat_cells {
+                        Some(c) => format!("the narrowest percolating throat is {c:.1} flow cells across; raise flow.refine or use a finer image"),
+                        None => "raise flow.refine or use a finer image".into(),
+                    }
+                );
+            }
+            field.summary.resolution = Some(Resolution::Estimated(e));
+        }
+        Err(none) => field.summary.resolution = Some(Resolution::None(none)),
+    }
 }

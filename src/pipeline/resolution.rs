@@ -1,0 +1,255 @@
+//! The discretisation error of a run's permeability, estimated on probe sub-volumes.
+//!
+//! A full refine-2 solve of a large image does not fit in memory (400³ Berea: ~100 M fluid
+//! cells), but the resolution error of k is a local property: it comes from how many cells the
+//! throats get. So up to `flow.resolution_probes` cubes of the sample (side 32 voxels at
+//! refine 1, fewer voxels at higher refine, so each stays cheap) are solved three times:
+//!
+//! 1. with the run's own discretisation (its wall closure and refine r),
+//! 2. with the linear (ghost-value) closure at refine r and at refine 2r, and
+//! 3. the refined pair extrapolated to the converged k of the same staircase geometry,
+//!    k∞ = k_2r − (k_r − k_2r) / (2^p − 1), p = `ORDER`.
+//!
+//! The probe's error is k_run / k∞ − 1; the run reports the median over the probes, with the
+//! band the extrapolation gives for orders `ORDER_RANGE`. The linear closure is used for the
+//! extrapolation because its convergence is regular (first order with corners, measured order
+//! 1.16–1.36 below); the local-duct closure is much closer at refine 1 but not yet in its
+//! asymptotic range, so its own refine-2 change under-states its error.
+//!
+//! Measured orders of the linear closure on the voxel staircase (BENCHMARKS.md): Berea 40³
+//! 1.22 (refine 2, 3, 4), SC c = 0.125 at 40³ 1.16 (refine 1, 2, 4), a stepped 2 × 2 duct 1.36
+//! (refine 2, 4, 8).
+
+use super::flow_stage::stokes_params;
+use super::plan::{FlowMeshKind, FlowPlan, FlowSolverKind, SideCondition};
+use crate::geom::Axis;
+use crate::image::resample::{crop_mask, upsample_mask};
+use crate::image::voxel::PoreMask;
+use crate::native::stokes::{self, Sides, StokesError, WallClosure};
+use serde::Serialize;
+
+/// Convergence order of the linear closure assumed in the extrapolation.
+pub const ORDER: f64 = 1.2;
+/// Orders that bound the extrapolation's band.
+pub const ORDER_RANGE: (f64, f64) = (1.0, 1.4);
+/// Probe side at refine 1, voxels.
+const PROBE_SIDE: usize = 32;
+
+/// One probe cube.
+#[derive(Clone, Debug, Serialize)]
+pub struct Probe {
+    pub origin: [usize; 3],
+    pub size: [usize; 3],
+    /// k with the run's discretisation, m².
+    pub k_run_m2: f64,
+    /// k with the linear closure at the run's refine and at twice it, m².
+    pub k_linear_m2: [f64; 2],
+    /// The converged k of the probe's staircase, extrapolated with `ORDER`, m².
+    pub k_converged_m2: f64,
+    /// k_run / k_converged − 1.
+    pub relative_error: f64,
+}
+
+/// The estimate for one axis.
+#[derive(Clone, Debug, Serialize)]
+pub struct ResolutionEstimate {
+    /// Median over the probes of k_run / k∞ − 1: the estimated relative discretisation error
+    /// of the run's k (positive: k too high).
+    pub relative_error: f64,
+    /// The same with the extrapolation's order at the ends of `ORDER_RANGE`.
+    pub relative_error_band: [f64; 2],
+    /// Cells of the flow grid across the narrowest percolating throat along the axis (the
+    /// percolation diameter over the flow cell edge), when known.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub throat_cells: Option<f64>,
+    pub method: String,
+    pub probes: Vec<Probe>,
+}
+
+/// Why a run has no estimate (reported instead of a number).
+#[derive(Clone, Debug, Serialize)]
+pub struct NoEstimate {
+    pub value: Option<f64>,
+    pub reason: String,
+}
+
+/// Origins of the candidate probes, as fractions of the free range: the centre, then the
+/// centres of the eight octants.
+fn candidates(dims: [usize; 3], side: [usize; 3]) -> Vec<[usize; 3]> {
+    let mut fr: Vec<[f64; 3]> = vec![[0.5; 3]];
+    for o in 0..8 {
+        fr.push([0, 1, 2].map(|t| if o >> t & 1 == 0 { 0.25 } else { 0.75 }));
+    }
+    let mut out: Vec<[usize; 3]> = Vec::new();
+    for f in fr {
+        let o = [0, 1, 2].map(|t| ((dims[t] - side[t]) as f64 * f[t]).round() as usize);
+        if !out.contains(&o) {
+            out.push(o);
+        }
+    }
+    out
+}
+
+/// k of `mask` along `axis` with `closure` on the grid refined `refine` times, m².
+fn probe_k(
+    mask: &PoreMask,
+    flow: &FlowPlan,
+    axis: Axis,
+    closure: WallClosure,
+    refine: usize,
+) -> Result<f64, StokesError> {
+    let mut p = stokes_params(flow, axis);
+    p.wall_closure = closure;
+    p.tolerance = p.tolerance.min(1e-6);
+    p.sides = match flow.sides {
+        SideCondition::Symmetry => Sides::Symmetry,
+        _ => Sides::Wall,
+    };
+    let fine;
+    let m = if refine > 1 {
+        fine = upsample_mask(mask, refine);
+        &fine
+    } else {
+        mask
+    };
+    let f = stokes::solve(m, &p, None, &mut |_| {})?;
+    if !f.converged {
+        return Err(StokesError::InvalidInput(format!(
+            "probe not converged after {} iterations",
+            f.iterations
+        )));
+    }
+    Ok(f.permeability_m2)
+}
+
+fn extrapolate(k: [f64; 2], order: f64) -> f64 {
+    k[1] - (k[0] - k[1]) / (2f64.powf(order) - 1.0)
+}
+
+/// The estimate for the flow along `axis` through `fluid` (the percolating pore space on the
+/// image grid), or why there is none. `probes` = 0 turns it off.
+pub fn estimate(
+    fluid: &PoreMask,
+    flow: &FlowPlan,
+    axis: Axis,
+    probes: usize,
+    percolation_diameter_m: Option<f64>,
+) -> Result<ResolutionEstimate, NoEstimate> {
+    let none = |reason: String| NoEstimate {
+        value: None,
+        reason,
+    };
+    if probes == 0 {
+        return Err(none("flow.resolution_probes is 0".into()));
+    }
+    if flow.solver == FlowSolverKind::OpenFoam && flow.mesh == FlowMeshKind::Gmsh {
+        return Err(none(
+            "the gmsh route meshes the smoothed surface, not the voxels: no probe estimate".into(),
+        ));
+    }
+    let r = flow.refine;
+    let s = (PROBE_SIDE / r).max(8);
+    let size = fluid.dims.map(|d| d.min(s));
+    let mut out = Vec::new();
+    for origin in candidates(fluid.dims, size) {
+        if out.len() == probes {
+            break;
+        }
+        let Ok(cube) = crop_mask(fluid, origin, size) else {
+            continue;
+        };
+        let run_closure = match flow.solver {
+            FlowSolverKind::Native => flow.wall_closure,
+            // OpenFOAM's voxel route discretises the walls as the linear closure does
+            FlowSolverKind::OpenFoam => WallClosure::Linear,
+        };
+        let solved = (|| -> Result<Probe, StokesError> {
+            let lin = [
+                probe_k(&cube, flow, axis, WallClosure::Linear, r)?,
+                probe_k(&cube, flow, axis, WallClosure::Linear, 2 * r)?,
+            ];
+            let k_run = if run_closure == WallClosure::Linear {
+                lin[0]
+            } else {
+                probe_k(&cube, flow, axis, run_closure, r)?
+            };
+            let k_inf = extrapolate(lin, ORDER);
+            Ok(Probe {
+                origin,
+                size,
+                k_run_m2: k_run,
+                k_linear_m2: lin,
+                k_converged_m2: k_inf,
+                relative_error: k_run / k_inf - 1.0,
+            })
+        })();
+        // a cube that does not percolate along the axis says nothing about k: the next one
+        if let Ok(p) = solved {
+            if p.k_converged_m2 > 0.0 && p.k_run_m2.is_finite() {
+                out.push(p);
+            }
+        }
+    }
+    if out.is_empty() {
+        return Err(none(format!(
+            "no probe cube of {size:?} voxels percolates along {axis}"
+        )));
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(|a, b| a.total_cmp(b));
+        let n = v.len();
+        if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        }
+    };
+    let err_at = |order: f64| {
+        let mut e: Vec<f64> = out
+            .iter()
+            .map(|p| p.k_run_m2 / extrapolate(p.k_linear_m2, order) - 1.0)
+            .collect();
+        median(&mut e)
+    };
+    let mut e: Vec<f64> = out.iter().map(|p| p.relative_error).collect();
+    let (lo, hi) = (err_at(ORDER_RANGE.0), err_at(ORDER_RANGE.1));
+    let cell = fluid.voxel_size / r as f64;
+    Ok(ResolutionEstimate {
+        relative_error: median(&mut e),
+        relative_error_band: [lo.min(hi), lo.max(hi)],
+        throat_cells: percolation_diameter_m.map(|d| d / cell),
+        method: format!(
+            "median over {} probe cubes of {size:?} voxels: k with the run's discretisation against the linear closure at refine {r} and {} extrapolated with order {ORDER} (band: orders {} to {})",
+            out.len(),
+            2 * r,
+            ORDER_RANGE.0,
+            ORDER_RANGE.1
+        ),
+        probes: out,
+    })
+}
+
+#[cfg(test)]
+mod unit {
+    use super::*;
+
+    #[test]
+    fn extrapolation_is_exact_for_the_assumed_order() {
+        let k_inf = 3.0;
+        let k = |r: f64| k_inf + 0.7 * r.powf(-ORDER);
+        let got = extrapolate([k(1.0), k(2.0)], ORDER);
+        assert!((got - k_inf).abs() < 1e-12, "{got}");
+    }
+
+    #[test]
+    fn candidates_are_distinct_and_inside() {
+        let c = candidates([40, 40, 10], [32, 32, 10]);
+        assert_eq!(c[0], [4, 4, 0]);
+        for o in &c {
+            assert!(o[0] + 32 <= 40 && o[2] == 0);
+        }
+        let mut d = c.clone();
+        d.dedup();
+        assert_eq!(d.len(), c.len());
+    }
+}

@@ -244,18 +244,38 @@ fn plan_prints_the_scene_numbers_of_the_quickstart() {
     assert!(v["choices"].as_array().unwrap().len() >= 8);
 }
 
+/// A flow-only manifest: `plan` reports how many flow cells the narrowest percolating throat
+/// gets (the percolation diameter over the flow cell), and no particle choices.
 #[test]
-fn plan_without_particles_says_why() {
+fn plan_without_particles_reports_the_throat_resolution() {
     let dir = tempfile::tempdir().unwrap();
-    write(dir.path(), "a.raw", &[0u8; 1000]);
+    // a straight 4 x 4 duct along x through a 10³ block of 1 µm voxels
+    let mut img = vec![1u8; 1000];
+    for k in 3..7 {
+        for j in 3..7 {
+            for i in 0..10 {
+                img[i + 10 * (j + 10 * k)] = 0;
+            }
+        }
+    }
+    write(dir.path(), "a.raw", &img);
     write(
         dir.path(),
         "m.yaml",
-        b"version: 1\nname: x\nimage: { path: a.raw, dims: [10, 10, 10], voxel_size: 1 um }\n",
+        b"version: 1\nname: x\nimage: { path: a.raw, dims: [10, 10, 10], voxel_size: 1 um, pore_label: 0 }\nflow: { refine: 2 }\n",
     );
-    expect_error(
-        dir.path(),
-        &["plan", "m.yaml"],
-        "m.yaml: particles: the manifest has no particles section; `plan` describes particle scenes (a flow-only run needs no choices)",
+    let o = poretrap(dir.path(), &["plan", "m.yaml", "--json"]);
+    assert!(o.ok(), "{}", o.log());
+    let v: serde_json::Value = serde_json::from_str(&o.stdout).unwrap();
+    let t = &v["throat_resolution"][0];
+    assert_eq!(t["axis"], "x");
+    let d = t["percolation_diameter_m"].as_f64().unwrap();
+    let n = t["throat_cells"].as_f64().unwrap();
+    assert!(
+        (n - d / 0.5e-6).abs() < 1e-9,
+        "{n} cells for {d} m at refine 2"
     );
+    assert!(t["note"].as_str().unwrap().contains("local-duct"), "{t}");
+    assert!(v["choices"].as_array().unwrap().is_empty());
+    assert!(v.get("numbers").is_none());
 }

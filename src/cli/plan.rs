@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The manifest (YAML), with a particles section.
+    /// The manifest (YAML); with a particles section, the particle physics choices too.
     manifest: PathBuf,
     /// Print JSON.
     #[arg(long)]

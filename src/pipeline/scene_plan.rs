@@ -1,10 +1,12 @@
 //! `poretrap plan`: the physics a scene needs, each choice with the number behind it.
 
 use super::plan::Plan;
+use crate::geom::Axis;
 use crate::image::pore_size::{pore_size_distribution, PoreSizeOptions};
-use crate::image::pore_space::PoreSpace;
+use crate::image::pore_space::{PoreSpace, PoreSpaceSummary};
 use crate::native::dem::{scene_numbers, Choice, SceneInputs, SceneNumbers};
-use anyhow::{bail, Context, Result};
+use crate::native::stokes::WallClosure;
+use anyhow::{Context, Result};
 use serde::Serialize;
 
 /// What `plan` prints (and `--json` serialises).
@@ -17,29 +19,88 @@ pub struct ScenePlan {
     pub mean_pore_diameter_m: f64,
     pub percolation_diameter_m: f64,
     /// Interstitial velocity u/φ of the injection, m/s.
-    pub pore_velocity_m_s: f64,
-    pub numbers: SceneNumbers,
+    /// Interstitial velocity u/φ of the injection, m/s (particle scenes).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pore_velocity_m_s: Option<f64>,
+    /// How many flow cells the narrowest percolating throat gets, per flow axis.
+    pub throat_resolution: Vec<ThroatResolution>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub numbers: Option<SceneNumbers>,
     pub choices: Vec<Choice>,
 }
 
-/// Work out the scene numbers of a plan with particles.
+/// The flow grid's resolution of the narrowest throat along one axis.
+#[derive(Debug, Serialize)]
+pub struct ThroatResolution {
+    pub axis: Axis,
+    /// Percolation diameter along the axis, m (None: the axis does not percolate).
+    pub percolation_diameter_m: Option<f64>,
+    /// Flow cells across it: the percolation diameter over the voxel size / flow.refine.
+    pub throat_cells: Option<f64>,
+    /// What that resolution means for k with the run's wall closure.
+    pub note: String,
+}
+
+/// The flow resolution of the throats, before any solve.
+fn throat_resolution(plan: &Plan, summary: &PoreSpaceSummary) -> Vec<ThroatResolution> {
+    let cell = summary.voxel_size_m / plan.flow.refine as f64;
+    plan.flow
+        .axes
+        .iter()
+        .map(|&axis| {
+            let d = *summary.percolation_diameter_m.get(axis);
+            let n = d.map(|d| d / cell);
+            let note = match (n, plan.flow.wall_closure) {
+                (None, _) => "does not percolate".to_string(),
+                (Some(n), WallClosure::LocalDuct) => format!(
+                    "local-duct wall closure: a straight throat is exact at any width; steps and turns of {n:.1}-cell throats leave a few per cent (Berea 40^3 at 3.9 cells: +3 %); run reports its own estimate"
+                ),
+                (Some(n), WallClosure::Linear) => format!(
+                    "linear wall closure: a square duct {n:.1} cells across is about {:+.0} % too conductive (+78 % at 2, +22 % at 4, +10 % at 6); consider flow.wall_closure: local_duct",
+                    100.0 * 3.1 / (n * n).max(1.0)
+                ),
+            };
+            ThroatResolution {
+                axis,
+                percolation_diameter_m: d,
+                throat_cells: n,
+                note,
+            }
+        })
+        .collect()
+}
+
+/// Work out the scene numbers of a plan: the flow's throat resolution, and for a plan with
+/// particles the physics choices.
 pub fn scene_plan(plan: &Plan) -> Result<ScenePlan> {
-    let Some(particles) = &plan.particles else {
-        bail!(
-            "{}: particles: the manifest has no particles section; `plan` describes particle scenes (a flow-only run needs no choices)",
-            plan.source.display()
-        );
-    };
     let loaded = super::load::load_pore_mask(&plan.image)?;
     let axis = plan.flow.axes[0];
     let space = PoreSpace::analyse(&loaded.mask, axis)
         .with_context(|| format!("{}: flow.axis", plan.source.display()))?;
     let summary = space.summary();
+    let throats = throat_resolution(plan, &summary);
+    let psd = pore_size_distribution(&space.fluid, PoreSizeOptions::default())?;
+    let Some(particles) = &plan.particles else {
+        return Ok(ScenePlan {
+            name: plan.name.clone(),
+            porosity: summary.porosity,
+            connected_porosity: summary.connected_porosity,
+            mean_pore_diameter_m: psd.mean_diameter_m,
+            percolation_diameter_m: summary
+                .percolation_diameter_m
+                .get(axis)
+                .context("percolation diameter along the flow axis")?,
+            pore_velocity_m_s: None,
+            throat_resolution: throats,
+            numbers: None,
+            choices: Vec::new(),
+        });
+    };
+
     let percolation = summary
         .percolation_diameter_m
         .get(axis)
         .context("percolation diameter along the flow axis")?;
-    let psd = pore_size_distribution(&space.fluid, PoreSizeOptions::default())?;
     let pore_velocity = particles.darcy_velocity / summary.connected_porosity;
     let inputs = SceneInputs {
         voxel_size: loaded.mask.voxel_size,
@@ -55,23 +116,39 @@ pub fn scene_plan(plan: &Plan) -> Result<ScenePlan> {
         connected_porosity: summary.connected_porosity,
         mean_pore_diameter_m: psd.mean_diameter_m,
         percolation_diameter_m: percolation,
-        pore_velocity_m_s: pore_velocity,
+        pore_velocity_m_s: Some(pore_velocity),
+        throat_resolution: throats,
         choices: numbers.choices(),
-        numbers,
+        numbers: Some(numbers),
     })
 }
 
 /// Terminal rendering.
 pub fn render(p: &ScenePlan) -> String {
     let mut s = format!(
-        "scene '{}': porosity {:.4} (connected {:.4}), mean pore diameter {:.2} um, percolation diameter {:.2} um, pore velocity {:.4e} m/s\n",
+        "scene '{}': porosity {:.4} (connected {:.4}), mean pore diameter {:.2} um, percolation diameter {:.2} um",
         p.name,
         p.porosity,
         p.connected_porosity,
         p.mean_pore_diameter_m * 1e6,
         p.percolation_diameter_m * 1e6,
-        p.pore_velocity_m_s
     );
+    if let Some(v) = p.pore_velocity_m_s {
+        s.push_str(&format!(", pore velocity {v:.4e} m/s"));
+    }
+    s.push('\n');
+    for t in &p.throat_resolution {
+        match (t.percolation_diameter_m, t.throat_cells) {
+            (Some(d), Some(n)) => s.push_str(&format!(
+                "  throat along {}: percolation diameter {:.2} um = {:.1} flow cells; {}\n",
+                t.axis,
+                d * 1e6,
+                n,
+                t.note
+            )),
+            _ => s.push_str(&format!("  throat along {}: {}\n", t.axis, t.note)),
+        }
+    }
     for c in &p.choices {
         s.push_str(&format!(
             "  {:<28} {:>12.4e}  {}\n",

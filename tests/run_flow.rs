@@ -57,13 +57,25 @@ fn sc_cell_through_the_whole_pipeline_matches_zick_and_homsy() {
     let k_md = r["permeability"]["k_mD"].as_f64().unwrap();
     assert!((k_md * 9.869233e-16 / k - 1.0).abs() < 1e-12);
     // k = 2a²/(9cK), K(0.125) = 4.292, a = (3c/4π)^(1/3) L, L = 24 voxels of 10 µm.
+    // The default local-duct closure resolves the voxel staircase, which at 24 voxels per cell
+    // is about 9 % more resistive than the sphere (the staircase refined: −274/N %,
+    // BENCHMARKS.md); its own error estimate (the whole 24³ cell is the probe) is a few per cent.
     let c: f64 = 0.125;
     let a = (3.0 * c / (4.0 * std::f64::consts::PI)).cbrt() * 24.0 * 10e-6;
     let k_zh = 2.0 * a * a / (9.0 * c * 4.292);
+    let err = k / k_zh - 1.0;
+    eprintln!("SC 24, local duct: {err:+.4} against Zick & Homsy");
     assert!(
-        (k / k_zh - 1.0).abs() < 0.03,
+        (-0.12..-0.04).contains(&err),
         "k {k:e} vs Zick & Homsy {k_zh:e}"
     );
+    let e = r["permeability"]["discretisation_error"].as_f64().unwrap();
+    let res = &r["flow"][0]["resolution"];
+    assert_eq!(res["relative_error"].as_f64(), Some(e));
+    assert_eq!(res["probes"].as_array().unwrap().len(), 1, "{res}");
+    assert_eq!(res["probes"][0]["size"], serde_json::json!([24, 24, 24]));
+    eprintln!("SC 24: estimated discretisation error {e:+.4}");
+    assert!(e.abs() < 0.06, "{res}");
     assert_eq!(r["flow"][0]["converged"], true);
     // The convergence table: one row per iteration, time increasing, and its last flow rate is
     // the one results.json reports.
@@ -102,6 +114,72 @@ fn sc_cell_through_the_whole_pipeline_matches_zick_and_homsy() {
         serde_json::from_str(&std::fs::read_to_string(d.join("rerun/results.json")).unwrap())
             .unwrap();
     assert_eq!(r2["permeability"]["k_m2"], r["permeability"]["k_m2"]);
+    // The linear closure (OpenFOAM's voxel discretisation) lands within 3 % of Zick & Homsy
+    // here only because its near-wall error (+) and the staircase's (−) cancel.
+    std::fs::write(
+        d.join("lin.yaml"),
+        "version: 1\nname: sc\nimage: { path: sc.mhd }\nflow:\n  sides: symmetry\n  pressure_drop: 0.5 Pa\n  wall_closure: linear\n  resolution_probes: 0\n",
+    )
+    .unwrap();
+    let (ok, out, err) = poretrap_parts(d, &["run", "lin.yaml", "--out", "lin"]);
+    assert!(ok, "{out}\n{err}");
+    let rl: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("lin/results.json")).unwrap())
+            .unwrap();
+    let kl = rl["permeability"]["k_m2"].as_f64().unwrap();
+    assert!((kl / k_zh - 1.0).abs() < 0.03, "linear {kl:e} vs {k_zh:e}");
+    // no probes: the reason instead of a number
+    assert!(rl["permeability"].get("discretisation_error").is_none());
+    assert_eq!(
+        rl["flow"][0]["resolution"],
+        serde_json::json!({"value": null, "reason": "flow.resolution_probes is 0"})
+    );
+}
+
+/// A k whose estimated discretisation error exceeds flow.resolution_tolerance is reported with
+/// a warning that gives the number, its band and the throat's resolution.
+#[test]
+fn a_resolution_error_above_the_tolerance_is_a_warning_with_the_number() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // the zigzag 2 × 2 duct (a one-voxel step every 3 voxels): the linear closure is far off
+    let (nx, ny, nz) = (12usize, 8usize, 4usize);
+    let mut img = vec![1u8; nx * ny * nz];
+    for k in 1..=2 {
+        for i in 0..nx {
+            for j in (1 + i / 3)..=(2 + i / 3) {
+                img[i + nx * (j + ny * k)] = 0;
+            }
+        }
+    }
+    std::fs::write(d.join("z.raw"), &img).unwrap();
+    std::fs::write(
+        d.join("m.yaml"),
+        "version: 1\nname: z\nimage: { path: z.raw, dims: [12, 8, 4], voxel_size: 1 um, pore_label: 0 }\nflow:\n  wall_closure: linear\n",
+    )
+    .unwrap();
+    let (ok, out, err) = poretrap_parts(d, &["run", "m.yaml", "--out", "run"]);
+    assert!(ok, "{out}\n{err}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("run/results.json")).unwrap())
+            .unwrap();
+    let e = r["permeability"]["discretisation_error"].as_f64().unwrap();
+    let band = &r["flow"][0]["resolution"]["relative_error_band"];
+    eprintln!("zigzag, linear closure: estimated error {e:+.3}, band {band}");
+    // the linear closure on this duct is +123 % of the refined staircase (narrow_tests.rs)
+    assert!(e > 0.5 && e < 2.0, "{e}");
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("warning: flow along x: k's estimated discretisation error is +"))
+        .unwrap_or_else(|| panic!("no warning in:\n{err}"));
+    assert!(
+        line.contains("above flow.resolution_tolerance = 3 %; the narrowest percolating throat is"),
+        "{line}"
+    );
+    assert!(
+        line.contains("flow cells across; raise flow.refine or use a finer image"),
+        "{line}"
+    );
 }
 
 #[test]

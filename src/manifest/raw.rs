@@ -310,7 +310,7 @@ pub struct FlowSection {
     #[serde(default)]
     pub wall_closure: WallClosureName,
     /// Probe sub-volumes on which k's discretisation error is estimated (each solved at refine
-    /// r and 2r; 0 = no estimate). Default 4.
+    /// r, 2r and 3r; 0 = no estimate). Default 3.
     #[serde(default = "default_resolution_probes")]
     #[schemars(range(max = 16))]
     pub resolution_probes: usize,
@@ -320,7 +320,7 @@ pub struct FlowSection {
 }
 
 fn default_resolution_probes() -> usize {
-    4
+    3
 }
 
 fn default_resolution_tolerance() -> f64 {

@@ -2,19 +2,22 @@
 //!
 //! A full refine-2 solve of a large image does not fit in memory (400³ Berea: ~100 M fluid
 //! cells), but the resolution error of k is a local property: it comes from how many cells the
-//! throats get. So up to `flow.resolution_probes` cubes of the sample (side 32 voxels at
+//! throats get. So up to `flow.resolution_probes` cubes of the sample (side 24 voxels at
 //! refine 1, fewer voxels at higher refine, so each stays cheap) are solved three times:
 //!
 //! 1. with the run's own discretisation (its wall closure and refine r),
-//! 2. with the linear (ghost-value) closure at refine r and at refine 2r, and
-//! 3. the refined pair extrapolated to the converged k of the same staircase geometry,
-//!    k∞ = k_2r − (k_r − k_2r) / (2^p − 1), p = `ORDER`.
+//! 2. with the linear (ghost-value) closure at refine r, 2r and 3r, and
+//! 3. the refined levels extrapolated to the converged k of the same staircase geometry: the
+//!    order p from the three levels ((k_r − k_2r)/(k_2r − k_3r) = (1 − 2^−p)/(2^−p − 3^−p)),
+//!    then k∞ = k_3r − (k_2r − k_3r) / ((3/2)^p − 1). Where the three levels do not converge
+//!    monotonically, p = `ORDER`.
 //!
-//! The probe's error is k_run / k∞ − 1; the run reports the median over the probes, with the
-//! band the extrapolation gives for orders `ORDER_RANGE`. The linear closure is used for the
-//! extrapolation because its convergence is regular (first order with corners, measured order
-//! 1.16–1.36 below); the local-duct closure is much closer at refine 1 but not yet in its
-//! asymptotic range, so its own refine-2 change under-states its error.
+//! The probe's error is k_run / k∞ − 1; the run reports the median over the probes, and as its
+//! band the smallest and largest probe error with the order moved by ±`ORDER_SPREAD`. The
+//! linear closure is used for the extrapolation because its convergence is regular: second
+//! order on straight walls, about first order where corners dominate (measured orders below);
+//! the local-duct closure is much closer at refine 1 but not yet in its asymptotic range, so its
+//! own refine-2 change under-states its error.
 //!
 //! Measured orders of the linear closure on the voxel staircase (BENCHMARKS.md): Berea 40³
 //! 1.22 (refine 2, 3, 4), SC c = 0.125 at 40³ 1.16 (refine 1, 2, 4), a stepped 2 × 2 duct 1.36
@@ -28,12 +31,12 @@ use crate::image::voxel::PoreMask;
 use crate::native::stokes::{self, Sides, StokesError, WallClosure};
 use serde::Serialize;
 
-/// Convergence order of the linear closure assumed in the extrapolation.
+/// Convergence order of the linear closure assumed where the probe's own levels do not give one.
 pub const ORDER: f64 = 1.2;
-/// Orders that bound the extrapolation's band.
-pub const ORDER_RANGE: (f64, f64) = (1.0, 1.4);
+/// The order is moved by this much either way for the band.
+pub const ORDER_SPREAD: f64 = 0.2;
 /// Probe side at refine 1, voxels.
-const PROBE_SIDE: usize = 32;
+const PROBE_SIDE: usize = 24;
 
 /// One probe cube.
 #[derive(Clone, Debug, Serialize)]
@@ -42,9 +45,11 @@ pub struct Probe {
     pub size: [usize; 3],
     /// k with the run's discretisation, m².
     pub k_run_m2: f64,
-    /// k with the linear closure at the run's refine and at twice it, m².
-    pub k_linear_m2: [f64; 2],
-    /// The converged k of the probe's staircase, extrapolated with `ORDER`, m².
+    /// k with the linear closure at the run's refine r, 2r and 3r, m².
+    pub k_linear_m2: [f64; 3],
+    /// The convergence order fitted to the three levels (or `ORDER`).
+    pub order: f64,
+    /// The converged k of the probe's staircase, extrapolated, m².
     pub k_converged_m2: f64,
     /// k_run / k_converged − 1.
     pub relative_error: f64,
@@ -56,7 +61,7 @@ pub struct ResolutionEstimate {
     /// Median over the probes of k_run / k∞ − 1: the estimated relative discretisation error
     /// of the run's k (positive: k too high).
     pub relative_error: f64,
-    /// The same with the extrapolation's order at the ends of `ORDER_RANGE`.
+    /// The smallest and largest probe error, each with the order moved by ±`ORDER_SPREAD`.
     pub relative_error_band: [f64; 2],
     /// Cells of the flow grid across the narrowest percolating throat along the axis (the
     /// percolation diameter over the flow cell edge), when known.
@@ -122,8 +127,34 @@ fn probe_k(
     Ok(f.permeability_m2)
 }
 
-fn extrapolate(k: [f64; 2], order: f64) -> f64 {
-    k[1] - (k[0] - k[1]) / (2f64.powf(order) - 1.0)
+/// The order p of k_r = k∞ + C r^−p through levels 1, 2, 3 (None: not monotone, or outside
+/// 0.5–4).
+fn fitted_order(k: [f64; 3]) -> Option<f64> {
+    let (d12, d23) = (k[0] - k[1], k[1] - k[2]);
+    if d12 == 0.0 || d23 == 0.0 || d12.signum() != d23.signum() {
+        return None;
+    }
+    let ratio = d12 / d23;
+    let f = |p: f64| (1.0 - 2f64.powf(-p)) / (2f64.powf(-p) - 3f64.powf(-p));
+    // f rises monotonically with p: ln 2 / ln 1.5 = 1.71 at p → 0, 3 at p = 1, 5.4 at p = 2
+    let (mut lo, mut hi) = (0.5, 4.0);
+    if ratio < f(lo) || ratio > f(hi) {
+        return None;
+    }
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) < ratio {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(0.5 * (lo + hi))
+}
+
+/// k∞ from the levels 2 and 3 with order p.
+fn extrapolate(k: [f64; 3], order: f64) -> f64 {
+    k[2] - (k[1] - k[2]) / (1.5f64.powf(order) - 1.0)
 }
 
 /// The estimate for the flow along `axis` through `fluid` (the percolating pore space on the
@@ -167,18 +198,21 @@ pub fn estimate(
             let lin = [
                 probe_k(&cube, flow, axis, WallClosure::Linear, r)?,
                 probe_k(&cube, flow, axis, WallClosure::Linear, 2 * r)?,
+                probe_k(&cube, flow, axis, WallClosure::Linear, 3 * r)?,
             ];
+            let order = fitted_order(lin).unwrap_or(ORDER);
             let k_run = if run_closure == WallClosure::Linear {
                 lin[0]
             } else {
                 probe_k(&cube, flow, axis, run_closure, r)?
             };
-            let k_inf = extrapolate(lin, ORDER);
+            let k_inf = extrapolate(lin, order);
             Ok(Probe {
                 origin,
                 size,
                 k_run_m2: k_run,
                 k_linear_m2: lin,
+                order,
                 k_converged_m2: k_inf,
                 relative_error: k_run / k_inf - 1.0,
             })
@@ -204,26 +238,24 @@ pub fn estimate(
             0.5 * (v[n / 2 - 1] + v[n / 2])
         }
     };
-    let err_at = |order: f64| {
-        let mut e: Vec<f64> = out
-            .iter()
-            .map(|p| p.k_run_m2 / extrapolate(p.k_linear_m2, order) - 1.0)
-            .collect();
-        median(&mut e)
-    };
+    let mut band = [f64::INFINITY, f64::NEG_INFINITY];
+    for p in &out {
+        for o in [p.order - ORDER_SPREAD, p.order + ORDER_SPREAD] {
+            let e = p.k_run_m2 / extrapolate(p.k_linear_m2, o.max(0.3)) - 1.0;
+            band = [band[0].min(e), band[1].max(e)];
+        }
+    }
     let mut e: Vec<f64> = out.iter().map(|p| p.relative_error).collect();
-    let (lo, hi) = (err_at(ORDER_RANGE.0), err_at(ORDER_RANGE.1));
     let cell = fluid.voxel_size / r as f64;
     Ok(ResolutionEstimate {
         relative_error: median(&mut e),
-        relative_error_band: [lo.min(hi), lo.max(hi)],
+        relative_error_band: band,
         throat_cells: percolation_diameter_m.map(|d| d / cell),
         method: format!(
-            "median over {} probe cubes of {size:?} voxels: k with the run's discretisation against the linear closure at refine {r} and {} extrapolated with order {ORDER} (band: orders {} to {})",
+            "median over {} probe cubes of {size:?} voxels: k with the run's discretisation against the linear closure at refine {r}, {} and {} extrapolated with the order the three levels give (band: every probe, order ± {ORDER_SPREAD})",
             out.len(),
             2 * r,
-            ORDER_RANGE.0,
-            ORDER_RANGE.1
+            3 * r,
         ),
         probes: out,
     })
@@ -234,11 +266,17 @@ mod unit {
     use super::*;
 
     #[test]
-    fn extrapolation_is_exact_for_the_assumed_order() {
-        let k_inf = 3.0;
-        let k = |r: f64| k_inf + 0.7 * r.powf(-ORDER);
-        let got = extrapolate([k(1.0), k(2.0)], ORDER);
-        assert!((got - k_inf).abs() < 1e-12, "{got}");
+    fn the_order_and_the_limit_are_recovered_from_three_levels() {
+        for p in [0.8, 1.2, 2.0, 3.0] {
+            let k_inf = 3.0;
+            let k = |r: f64| k_inf + 0.7 * r.powf(-p);
+            let lv = [k(1.0), k(2.0), k(3.0)];
+            let got = fitted_order(lv).unwrap();
+            assert!((got - p).abs() < 1e-9, "{got} vs {p}");
+            assert!((extrapolate(lv, got) - k_inf).abs() < 1e-9);
+        }
+        // not monotone: no order
+        assert_eq!(fitted_order([3.0, 2.0, 2.5]), None);
     }
 
     #[test]

@@ -63,6 +63,8 @@ pub struct Timings {
     pub load: f64,
     pub pore_space: f64,
     pub flow: f64,
+    /// The discretisation-error probes (`resolution.rs`).
+    pub resolution: f64,
     pub particles: f64,
     pub output: f64,
     /// Post-processing from the records (tables, plots, report).
@@ -142,7 +144,9 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
             }
         };
         let mut field = field;
+        let t = Instant::now();
         attach_resolution(&mut field, &space.fluid, &plan.flow, axis, &space);
+        timings.resolution += t.elapsed().as_secs_f64();
         fields.push((field, space.fluid));
     }
     let (porosity, connected_porosity, percolation_diameter_m) =

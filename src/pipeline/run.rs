@@ -47,6 +47,9 @@ pub struct RunResults {
     pub permeability: Permeability,
     /// Every solved axis.
     pub permeability_by_axis: Vec<Permeability>,
+    /// Ratios of the diagonal permeabilities, when two or three axes were solved.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub anisotropy: Option<crate::post::flow_report::Anisotropy>,
     pub flow: Vec<FlowSummary>,
     /// Particle fates, mechanisms, λ, λ(σ), β and the core prediction (runs with particles),
     /// computed from the run's records by the post stage (`poretrap post` recomputes it).
@@ -183,6 +186,12 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
         percolation_diameter_m,
         permeability: fields[0].permeability.clone(),
         permeability_by_axis: fields.iter().map(|f| f.permeability.clone()).collect(),
+        anisotropy: crate::post::flow_report::anisotropy(
+            &fields
+                .iter()
+                .map(|f| (f.permeability.axis.name().to_string(), f.permeability.k_m2))
+                .collect::<Vec<_>>(),
+        ),
         flow: fields.iter().map(|f| f.summary.clone()).collect(),
         filtration,
         timings_s: Timings {
@@ -192,6 +201,12 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
         checks,
     };
     write_json(&out.join("results.json"), &results)?;
+    if plan.particles.is_none() {
+        write_atomic(
+            &out.join("report.md"),
+            flow_report(&results, &fields).as_bytes(),
+        )?;
+    }
     let provenance = Provenance {
         poretrap_version: env!("CARGO_PKG_VERSION"),
         command: options.command.clone(),
@@ -310,4 +325,38 @@ fn attach_resolution(
         }
         Err(none) => field.summary.resolution = Some(Resolution::None(none)),
     }
+}
+
+/// report.md of a flow-only run.
+fn flow_report(results: &RunResults, fields: &[FlowOutcome]) -> String {
+    use super::flow_stage::Resolution;
+    use crate::post::flow_report::{flow_report_markdown, AxisRow};
+    let mut method = String::new();
+    let rows: Vec<AxisRow> = fields
+        .iter()
+        .map(|f| {
+            let (error, cells) = match &f.summary.resolution {
+                Some(Resolution::Estimated(e)) => {
+                    method = e.method.clone();
+                    (
+                        Ok((e.relative_error, e.relative_error_band)),
+                        e.throat_cells,
+                    )
+                }
+                Some(Resolution::None(n)) => (Err(n.reason.clone()), None),
+                None => (Err("not estimated".to_string()), None),
+            };
+            AxisRow {
+                axis: f.permeability.axis.name().to_string(),
+                k_m2: f.permeability.k_m2,
+                k_md: f.permeability.k_md,
+                error,
+                throat_cells: cells,
+                solver: f.summary.solver.to_string(),
+                iterations: f.summary.iterations,
+                time_s: f.summary.time_s,
+            }
+        })
+        .collect();
+    flow_report_markdown(&results.name, results.porosity, &rows, &method)
 }

@@ -8,6 +8,7 @@ pub mod convergence;
 pub mod dbf_analytic;
 pub mod dbf_solver;
 pub mod fit;
+pub mod flow_report;
 pub mod found;
 pub mod history;
 pub mod lambda;

@@ -8,13 +8,25 @@
 //! each velocity component on the voxel faces normal to it. This is the natural finite-volume
 //! scheme of a voxel image (the same control volumes as OpenFOAM's voxel hex mesh, with the
 //! same 7-point viscous stencil), it is exactly mass conservative (the discrete divergence of the
-//! converged field is zero to round-off), has no spurious pressure modes, and no-slip on the
-//! staircase walls enters as ghost values: a velocity next to a wall half a voxel away gets the
-//! mirrored value −u (twice the diagonal weight), a neighbour face that is itself a fluid|solid
-//! face is a Dirichlet u = 0 one voxel away. Per voxel this is second-order and needs no
-//! tuning parameter; a two-relaxation-time lattice Boltzmann scheme with the magic parameter is
-//! as accurate per voxel, but it is a pseudo-time iteration whose number of steps to a 10⁻⁶
+//! converged field is zero to round-off), and has no spurious pressure modes. A two-relaxation-
+//! time lattice Boltzmann scheme is a pseudo-time iteration whose number of steps to a 10⁻⁶
 //! flow-rate plateau grows like (size)², with 19 f64 populations (×2) per voxel of traffic.
+//!
+//! **The geometry is the voxel staircase**, the segmented image as it is: the solution
+//! converges, as the flow grid is refined (`flow.refine`), to the k of the staircase, the same
+//! limit OpenFOAM's voxel route reaches and the geometry `inspect`'s percolation diameter
+//! measures. It is not the k of a smoothed surface: on a sphere array the staircase sphere is
+//! more resistive than the sphere (about −274/N % for N voxels per cell, BENCHMARKS.md).
+//!
+//! **No-slip** enters the viscous rows of the face velocities next to a wall, with one of two
+//! closures (`WallClosure`). `Linear`: the standard ghost value, the mirrored −u for a wall half
+//! a voxel away (twice the diagonal weight) and u = 0 one voxel away at a neighbour that is a
+//! fluid|solid face; second order for resolved boundary layers but far too conductive in throats
+//! 1–4 voxels across (a 2-voxel duct +78 %, Berea at 5.345 µm +31 % at one cell per voxel).
+//! `LocalDuct` (the default, `wall_closure.rs`): the wall coefficients that make each face's
+//! momentum balance exact for the Poiseuille flow of its local rectangular gap; plane channels
+//! and ducts are exact at any width, and the Berea 40³ sub-volume is within +3 % of the
+//! refined staircase at one cell per voxel. Both change only the operator's diagonal.
 //!
 //! **Memory** (per fluid voxel, Berea crop): index 32 B (6 neighbour u32, one u32 of face flags
 //! and packed viscous diagonals, the image index), solution 32 B (f64 u, v, w, p), MINRES 80 B

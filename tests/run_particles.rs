@@ -226,7 +226,7 @@ fn check_post_command(d: &Path, filtration: &serde_json::Value) {
         (
             "events.csv",
             String::new(),
-            "error: b/events.csv: the file is empty; expected the header line 'id,diameter_m,injected_s,fate,fate_s,x_m,y_m,z_m,mechanism'".into(),
+            "error: b/events.csv: the file is empty; expected the header line 'id,diameter_m,injected_s,fate,fate_s,x_m,y_m,z_m,mechanism,injected_x_m,injected_y_m,injected_z_m'".into(),
         ),
         (
             "events.csv",

@@ -19,7 +19,7 @@ use crate::geom::{volume, Axis};
 use crate::image::voxel::PoreMask;
 use crate::liggghts::{ExchangeStats, LiggghtsParticles, LiggghtsSetup};
 use crate::native::dem::{wall_refinement, EventKind, Mechanism, ParticleEvent};
-use crate::post::records::FateRecord;
+use crate::post::records::{FateRecord, EVENTS_HEADER};
 use crate::post::sample::SampleInfo;
 use crate::progress::Stage;
 use anyhow::{bail, Context, Result};
@@ -277,17 +277,18 @@ pub fn final_fates(events: &[ParticleEvent]) -> std::collections::BTreeMap<u64, 
     fates
 }
 
-/// events.csv: one row per injected particle.
+/// events.csv: one row per injected particle, its final fate and where it was injected (the
+/// columns of `post::records::EVENTS_HEADER`).
 pub fn events_csv(events: &[ParticleEvent]) -> String {
     let mut injected = std::collections::BTreeMap::new();
     for e in events {
         if e.kind == EventKind::Injected {
-            injected.insert(e.id, (e.diameter, e.time));
+            injected.insert(e.id, (e.diameter, e.time, e.position));
         }
     }
     let fates = final_fates(events);
-    let mut csv = String::from("id,diameter_m,injected_s,fate,fate_s,x_m,y_m,z_m,mechanism\n");
-    for (id, (d, t0)) in &injected {
+    let mut csv = format!("{EVENTS_HEADER}\n");
+    for (id, (d, t0, p0)) in &injected {
         let (fate, t, p, m) = match fates.get(id) {
             Some(FateRecord::Exited { time, position }) => {
                 ("exited", Some(*time), Some(*position), "")
@@ -310,11 +311,14 @@ pub fn events_csv(events: &[ParticleEvent]) -> String {
         };
         let num = |v: Option<f64>| v.map(|v| format!("{v:e}")).unwrap_or_default();
         csv.push_str(&format!(
-            "{id},{d:e},{t0:e},{fate},{},{},{},{},{m}\n",
+            "{id},{d:e},{t0:e},{fate},{},{},{},{},{m},{:e},{:e},{:e}\n",
             num(t),
             num(p.map(|p| p[0])),
             num(p.map(|p| p[1])),
-            num(p.map(|p| p[2]))
+            num(p.map(|p| p[2])),
+            p0[0],
+            p0[1],
+            p0[2]
         ));
     }
     csv
@@ -380,4 +384,57 @@ fn flow_solve_line(n: usize, s: &FoamSolveRecord, out: &Path) -> String {
         s.time_s,
         shown_case(&s.case_dir, out)
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::post::records::events_from_reader;
+
+    fn event(id: u64, kind: EventKind, time: f64, x: f64) -> ParticleEvent {
+        ParticleEvent {
+            id,
+            kind,
+            time,
+            position: [x, 1e-5, 2e-5],
+            diameter: 1e-5,
+        }
+    }
+
+    #[test]
+    fn events_csv_reads_back_with_injection_positions_and_final_fates() {
+        let events = [
+            event(0, EventKind::Injected, 1e-3, 5.1e-6),
+            event(1, EventKind::Injected, 2e-3, 5.2e-6),
+            event(2, EventKind::Injected, 3e-3, 5.3e-6),
+            event(0, EventKind::Exited, 4e-2, 3.2e-4),
+            event(1, EventKind::Retained(Mechanism::Bridging), 5e-2, 1e-4),
+            event(2, EventKind::Retained(Mechanism::Straining), 6e-2, 2e-4),
+            event(2, EventKind::Released, 7e-2, 2e-4),
+        ];
+        let text = events_csv(&events);
+        assert!(text.starts_with(&format!("{EVENTS_HEADER}\n")));
+        let rows = events_from_reader(text.as_bytes(), "events.csv").unwrap();
+        assert_eq!(rows.len(), 3);
+        for (r, x0) in rows.iter().zip([5.1e-6, 5.2e-6, 5.3e-6]) {
+            assert_eq!(r.injected_position, Some([x0, 1e-5, 2e-5]));
+        }
+        assert_eq!(
+            rows[0].fate,
+            FateRecord::Exited {
+                time: 4e-2,
+                position: [3.2e-4, 1e-5, 2e-5]
+            }
+        );
+        assert!(matches!(
+            rows[1].fate,
+            FateRecord::Retained {
+                mechanism: Mechanism::Bridging,
+                ..
+            }
+        ));
+        // released after its capture: in flight again
+        assert_eq!(rows[2].fate, FateRecord::InFlight);
+        assert_eq!(rows[2].injected_s, 3e-3);
+    }
 }

@@ -78,6 +78,7 @@ fn draw(
             id: i as u64,
             diameter,
             injected_s: t,
+            injected_position: Some([0.0; 3]),
             fate,
         });
     }

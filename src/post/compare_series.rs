@@ -246,6 +246,7 @@ mod tests {
                 id: i as u64,
                 diameter: 1e-5,
                 injected_s: 0.0,
+                injected_position: None,
                 fate: FateRecord::Retained {
                     time: 1.0,
                     position: [x, 0.0, 0.0],

@@ -1,14 +1,19 @@
 //! A run's records as `post` reads them back: events.csv (one row per injected particle, its
-//! final fate) and tables/intervals.csv (one row per coupling interval). Parsing is pure
-//! (`*_from_reader`); every error names the file, the line and what was expected, and a file
-//! whose last line has no line end is refused as truncated (the run always ends rows with '\n').
+//! final fate and where it was injected) and tables/intervals.csv (one row per coupling
+//! interval). Parsing is pure (`*_from_reader`); every error names the file, the line and what
+//! was expected, and a file whose last line has no line end is refused as truncated (the run
+//! always ends rows with '\n'). events.csv files written before the injection position was
+//! recorded ([`EVENTS_HEADER_V1`]) are still read, with no injection positions.
 
 use crate::native::dem::Mechanism;
 use std::io::Read;
 use std::path::Path;
 
-/// Header of events.csv, exactly as the run writes it.
-pub const EVENTS_HEADER: &str = "id,diameter_m,injected_s,fate,fate_s,x_m,y_m,z_m,mechanism";
+/// Header of events.csv, exactly as the run writes it: the injection position (m, where the
+/// particle was placed at `injected_s`) follows the columns of [`EVENTS_HEADER_V1`].
+pub const EVENTS_HEADER: &str = "id,diameter_m,injected_s,fate,fate_s,x_m,y_m,z_m,mechanism,injected_x_m,injected_y_m,injected_z_m";
+/// Header of events.csv before the injection position was recorded; still read.
+pub const EVENTS_HEADER_V1: &str = "id,diameter_m,injected_s,fate,fate_s,x_m,y_m,z_m,mechanism";
 /// Header of tables/intervals.csv, exactly as the run writes it.
 pub const INTERVALS_HEADER: &str = "time_s,pore_volumes,injected,exited,retained,in_flight,permeability_m2,pressure_drop_pa,painted_voxels";
 
@@ -68,6 +73,9 @@ pub struct EventRow {
     pub diameter: f64,
     /// s
     pub injected_s: f64,
+    /// Centre when injected (at `injected_s`), m; `None` in files written before it was
+    /// recorded.
+    pub injected_position: Option<[f64; 3]>,
     pub fate: FateRecord,
 }
 
@@ -94,16 +102,21 @@ pub struct IntervalRow {
     pub painted_voxels: u64,
 }
 
-/// The header-checked, newline-terminated data lines of a CSV text, with 1-based line numbers.
+/// Data lines of a CSV text: (1-based line number, cells).
+type DataLines<'a> = Vec<(usize, Vec<&'a str>)>;
+
+/// The data lines of a newline-terminated CSV text whose header is one of `headers` (the first
+/// is the current one, named in messages), with 1-based line numbers, and the header found.
 fn data_lines<'a>(
     text: &'a str,
     file: &str,
-    header: &'static str,
-) -> Result<Vec<(usize, Vec<&'a str>)>, RecordError> {
+    headers: &[&'static str],
+) -> Result<(&'static str, DataLines<'a>), RecordError> {
+    let current = headers[0];
     if text.is_empty() {
         return Err(RecordError::Empty {
             file: file.into(),
-            header,
+            header: current,
         });
     }
     let line_count = text.lines().count();
@@ -116,13 +129,13 @@ fn data_lines<'a>(
     let mut lines = text.lines().enumerate();
     let (_, first) = lines.next().unwrap_or((0, ""));
     let first = first.trim_end_matches('\r');
-    if first != header {
+    let Some(&header) = headers.iter().find(|&&h| h == first) else {
         return Err(RecordError::Header {
             file: file.into(),
-            expected: header,
+            expected: current,
             got: first.to_string(),
         });
-    }
+    };
     let fields = header.split(',').count();
     let mut rows = Vec::new();
     for (i, line) in lines {
@@ -141,7 +154,7 @@ fn data_lines<'a>(
         }
         rows.push((i + 1, cells));
     }
-    Ok(rows)
+    Ok((header, rows))
 }
 
 struct Row<'a> {
@@ -179,8 +192,13 @@ impl Row<'_> {
             .parse::<u64>()
             .map_err(|_| self.bad(col, "a whole number >= 0"))
     }
-    fn position(&self) -> Result<[f64; 3], RecordError> {
-        Ok([self.finite(5)?, self.finite(6)?, self.finite(7)?])
+    /// The three finite numbers in columns `first`..`first + 3`.
+    fn position(&self, first: usize) -> Result<[f64; 3], RecordError> {
+        Ok([
+            self.finite(first)?,
+            self.finite(first + 1)?,
+            self.finite(first + 2)?,
+        ])
     }
 }
 
@@ -198,12 +216,14 @@ fn read_text(mut reader: impl Read, file: &str) -> Result<String, RecordError> {
     })
 }
 
-/// Parse events.csv from any reader; `file` names it in messages.
+/// Parse events.csv (either header) from any reader; `file` names it in messages.
 pub fn events_from_reader(reader: impl Read, file: &str) -> Result<Vec<EventRow>, RecordError> {
     let text = read_text(reader, file)?;
-    let names: Vec<&'static str> = EVENTS_HEADER.split(',').collect();
+    let (header, lines) = data_lines(&text, file, &[EVENTS_HEADER, EVENTS_HEADER_V1])?;
+    let names: Vec<&'static str> = header.split(',').collect();
+    let with_injection = header == EVENTS_HEADER;
     let mut out = Vec::new();
-    for (line, cells) in data_lines(&text, file, EVENTS_HEADER)? {
+    for (line, cells) in lines {
         let row = Row {
             file,
             line,
@@ -218,11 +238,11 @@ pub fn events_from_reader(reader: impl Read, file: &str) -> Result<Vec<EventRow>
             "in_flight" => FateRecord::InFlight,
             "exited" => FateRecord::Exited {
                 time: row.finite(4)?,
-                position: row.position()?,
+                position: row.position(5)?,
             },
             "retained" => FateRecord::Retained {
                 time: row.finite(4)?,
-                position: row.position()?,
+                position: row.position(5)?,
                 mechanism: match row.cells[8] {
                     "straining" => Mechanism::Straining,
                     "bridging" => Mechanism::Bridging,
@@ -236,6 +256,11 @@ pub fn events_from_reader(reader: impl Read, file: &str) -> Result<Vec<EventRow>
             id: row.u64(0)?,
             diameter,
             injected_s: row.finite(2)?,
+            injected_position: if with_injection {
+                Some(row.position(9)?)
+            } else {
+                None
+            },
             fate,
         });
     }
@@ -250,7 +275,7 @@ pub fn intervals_from_reader(
     let text = read_text(reader, file)?;
     let names: Vec<&'static str> = INTERVALS_HEADER.split(',').collect();
     let mut out = Vec::new();
-    for (line, cells) in data_lines(&text, file, INTERVALS_HEADER)? {
+    for (line, cells) in data_lines(&text, file, &[INTERVALS_HEADER])?.1 {
         let row = Row {
             file,
             line,
@@ -329,7 +354,14 @@ mod tests {
         intervals_from_reader(text.as_bytes(), "tables/intervals.csv").map_err(|e| e.to_string())
     }
 
-    const GOOD: &str = "id,diameter_m,injected_s,fate,fate_s,x_m,y_m,z_m,mechanism
+    const GOOD: &str = "id,diameter_m,injected_s,fate,fate_s,x_m,y_m,z_m,mechanism,injected_x_m,injected_y_m,injected_z_m
+0,1e-5,1e-3,exited,4e-2,3.2e-4,2e-5,1.6e-4,,5e-6,2e-5,1.5e-4
+1,1e-5,2e-3,retained,5e-2,1e-4,2e-5,1e-4,straining,6e-6,2e-5,1e-4
+2,1e-5,3e-3,in_flight,,,,,,5.5e-6,3e-5,1e-4
+";
+
+    /// The same record as written before the injection position was kept.
+    const GOOD_V1: &str = "id,diameter_m,injected_s,fate,fate_s,x_m,y_m,z_m,mechanism
 0,1e-5,1e-3,exited,4e-2,3.2e-4,2e-5,1.6e-4,
 1,1e-5,2e-3,retained,5e-2,1e-4,2e-5,1e-4,straining
 2,1e-5,3e-3,in_flight,,,,,
@@ -347,7 +379,31 @@ mod tests {
                 mechanism: Mechanism::Straining
             }
         );
+        assert_eq!(e[1].injected_position, Some([6e-6, 2e-5, 1e-4]));
         assert_eq!(e[2].fate, FateRecord::InFlight);
+        assert_eq!(e[2].injected_position, Some([5.5e-6, 3e-5, 1e-4]));
+    }
+
+    #[test]
+    fn an_event_record_without_injection_positions_still_parses() {
+        let old = events(GOOD_V1).unwrap();
+        let new = events(GOOD).unwrap();
+        assert_eq!(old.len(), 3);
+        for (o, n) in old.iter().zip(&new) {
+            assert_eq!(o.injected_position, None);
+            assert_eq!(
+                EventRow {
+                    injected_position: n.injected_position,
+                    ..*o
+                },
+                *n
+            );
+        }
+        // Each header holds its own number of columns.
+        assert_eq!(
+            events(&format!("{GOOD_V1}3,1e-5,4e-3,in_flight,,,,,,5e-6,0,0\n")).unwrap_err(),
+            "events.csv:5: expected 9 comma-separated fields, got 12"
+        );
     }
 
     #[test]
@@ -362,14 +418,16 @@ mod tests {
     #[test]
     fn bad_event_records_give_exact_messages() {
         let cases = [
-            ("", "events.csv: the file is empty; expected the header line 'id,diameter_m,injected_s,fate,fate_s,x_m,y_m,z_m,mechanism'"),
-            ("id,d\n", "events.csv:1: expected the header 'id,diameter_m,injected_s,fate,fate_s,x_m,y_m,z_m,mechanism', got 'id,d'"),
+            ("", "events.csv: the file is empty; expected the header line 'id,diameter_m,injected_s,fate,fate_s,x_m,y_m,z_m,mechanism,injected_x_m,injected_y_m,injected_z_m'"),
+            ("id,d\n", "events.csv:1: expected the header 'id,diameter_m,injected_s,fate,fate_s,x_m,y_m,z_m,mechanism,injected_x_m,injected_y_m,injected_z_m', got 'id,d'"),
             (&GOOD[..GOOD.len() - 10], "events.csv:4: the last line has no line end: the file is truncated"),
-            (&format!("{GOOD}3,1e-5,4e-3,exi\n"), "events.csv:5: expected 9 comma-separated fields, got 4"),
+            (&format!("{GOOD}3,1e-5,4e-3,exi\n"), "events.csv:5: expected 12 comma-separated fields, got 4"),
             (&GOOD.replace("1e-3,exited", "1e-,exited"), "events.csv:2: column 'injected_s': expected a finite number, got '1e-'"),
             (&GOOD.replace("exited", "gone"), "events.csv:2: column 'fate': expected exited, retained or in_flight, got 'gone'"),
             (&GOOD.replace("straining", "glue"), "events.csv:3: column 'mechanism': expected straining, bridging or deposition, got 'glue'"),
             (&GOOD.replace("2,1e-5", "2,-1e-5"), "events.csv:4: column 'diameter_m': expected a positive diameter in m, got '-1e-5'"),
+            (&GOOD.replace("5.5e-6", ""), "events.csv:4: column 'injected_x_m': expected a finite number, got ''"),
+            (&GOOD_V1.replace("1e-3,exited", "1e-,exited"), "events.csv:2: column 'injected_s': expected a finite number, got '1e-'"),
         ];
         for (text, message) in cases {
             assert_eq!(events(text).unwrap_err(), message);

@@ -32,9 +32,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         show(&f.lambda.effluent_per_m)
     );
     println!(
-        "lambda from the profile:  {}",
-        show(&f.lambda.profile_per_m)
+        "lambda from the path length: {}",
+        show(&f.lambda.path_length_per_m)
     );
+    println!("lambda from the rates: {}", show(&f.lambda.rate_per_m));
+    println!("lambda from the profile: {}", show(&f.lambda.profile_per_m));
     println!("report in {}", args.run_dir.join("report.md").display());
     Ok(ExitCode::SUCCESS)
 }

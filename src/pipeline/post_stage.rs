@@ -188,15 +188,16 @@ fn write_tables(dir: &Path, a: &Analysis) -> Result<()> {
         (
             "rate_check.csv",
             csv(
-                "time_s,pore_volumes,sigma,c_mean,measured_dsigma_dt,lambda_u_c",
+                "time_s,pore_volumes,sigma,c_mean,particle_travel_m,measured_dsigma_dt,lambda_times_particle_flux",
                 &a.rates,
                 |r| {
                     format!(
-                        "{:e},{:.6},{:e},{:e},{:e},{}",
+                        "{:e},{:.6},{:e},{:e},{:e},{:e},{}",
                         r.time_s,
                         r.pore_volumes,
                         r.sigma,
                         r.c_mean,
+                        r.particle_travel_m,
                         r.measured_dsigma_dt,
                         opt(r.predicted_dsigma_dt)
                     )

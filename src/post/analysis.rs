@@ -1,22 +1,26 @@
 //! All of a run's post-processing from its records: counts and mechanisms, λ from the effluent,
-//! the profile and the rates, λ(σ) and its fits, k(σ) and β, and the deep-bed filtration
-//! prediction for the sample itself and for a core. Pure: records in, [`Analysis`] out.
+//! the path length, the rates and the profile, whether they agree, λ(σ) and its fits, k(σ) and
+//! β, and the deep-bed filtration prediction for the sample itself and for a core. Pure:
+//! records in, [`Analysis`] out.
 
+use super::agreement::{agreement, Agreement};
 use super::dbf_solver::{CoreFlood, CoreFloodResult, LambdaModel};
 use super::fit::fit_beta;
 use super::found::Found;
 use super::history::*;
-use super::lambda::{
-    lambda_from_binned_profile, lambda_from_effluent, lambda_from_profile, Estimate,
+use super::lambda::{lambda_from_effluent, Estimate};
+use super::overdispersion::Scatter;
+use super::path_length::lambda_from_path_length;
+use super::profile_scatter::{
+    binned_with_scatter, profile_check, profile_with_scatter, ProfileCheck,
 };
+use super::rate_estimate::{lambda_from_rates, RateWindow};
 use super::records::{EventRow, FateRecord, IntervalRow};
 use super::sample::SampleInfo;
+use super::travel::{summary, transits, TravelSummary};
 use super::windows::{fit_windows, lambda_windows, LambdaOfSigmaFits, Window};
 use crate::native::dem::Mechanism;
 use serde::Serialize;
-
-/// 1.96: the two-sided 95 % normal quantile.
-const Z95: f64 = 1.959963984540054;
 
 /// How to post-process (manifest `post` section; defaults in brackets).
 #[derive(Clone, Debug, PartialEq)]
@@ -115,18 +119,36 @@ pub struct MechanismShare {
 
 #[derive(Clone, Debug, Serialize)]
 pub struct LambdaResults {
-    /// Which particles the effluent and profile estimates use, and why.
+    /// Which particles the effluent, path-length and profile estimates use, and why.
     pub cohort: String,
     /// Particles of that cohort still in flight (left out of the estimates).
     pub cohort_in_flight: usize,
     /// −ln(c_out/c_in)/L of the decided particles, 95 % Wilson interval.
     pub effluent_per_m: Found<Estimate>,
-    /// Maximum-likelihood decay rate of the capture positions, 95 % interval.
-    pub profile_per_m: Found<Estimate>,
-    /// Weighted slope of ln σ over the slices (a cross-check of the above).
-    pub profile_binned_per_m: Found<Estimate>,
-    /// From the rates: net retained / ((u/φ) ∫ N_in_flight dt), Poisson interval.
+    /// Captures over the axial distance travelled by the cohort's decided particles
+    /// (`path_length`), exact Poisson interval.
+    pub path_length_per_m: Found<Estimate>,
+    /// The cohort's decided particles' travel behind the path-length estimate.
+    pub travel: TravelSummary,
+    /// From the rates: net retained over the axial distance all particles travelled in a
+    /// window, each at its own speed (`rate_estimate`), exact Poisson interval widened by the
+    /// distance's bounds.
     pub rate_per_m: Found<Estimate>,
+    pub rate_window: Found<RateWindow>,
+    /// Maximum-likelihood decay rate of the capture positions; 95 % interval from the Fisher
+    /// information, widened by the slices' scatter (`profile_scatter`).
+    pub profile_per_m: Found<Estimate>,
+    /// The slices' scatter about that fit.
+    pub profile_scatter: Found<Scatter>,
+    /// Weighted slope of ln σ over the slices (a cross-check of the above), widened likewise.
+    pub profile_binned_per_m: Found<Estimate>,
+    pub profile_binned_scatter: Found<Scatter>,
+    /// Whether the sample is long enough for a profile estimate (λL against a bound).
+    pub profile_check: Found<ProfileCheck>,
+    /// One sentence per estimator: which others it agrees with within their intervals.
+    pub agreement: Vec<Agreement>,
+    /// Which λ the core prediction uses, and why.
+    pub core_uses: String,
     pub lambda_of_sigma: LambdaOfSigma,
     pub beta: BetaResult,
     pub core_prediction: Found<CorePrediction>,
@@ -267,40 +289,67 @@ pub fn analyse(
             )
         },
     );
-    let profile_per_m = Found::from_option(lambda_from_profile(&positions, length), || {
-        format!(
-            "{} capture positions: the profile estimate needs at least two, spread over the sample",
-            positions.len()
-        )
-    });
+    let (profile_per_m, profile_scatter) =
+        profile_with_scatter(&positions, length, settings.slices);
     let effluent = effluent_history(events, sample, t_end, settings.effluent_bins);
     let profile = retention_profile(events, sample, settings.slices);
     let centres: Vec<f64> = profile.iter().map(|s| 0.5 * (s.x_from + s.x_to)).collect();
     let slice_counts: Vec<f64> = profile.iter().map(|s| s.retained as f64).collect();
-    let profile_binned_per_m =
-        Found::from_option(lambda_from_binned_profile(&centres, &slice_counts), || {
-            "fewer than three slices hold a retained particle".into()
-        });
+    let (profile_binned_per_m, profile_binned_scatter) =
+        binned_with_scatter(&centres, &slice_counts);
+
+    // The particles' own travel: the path-length estimate over the cohort's decided particles,
+    // the rates over a window of the whole record.
+    let travels = transits(events, sample, t_end);
+    let injection_recorded = events.iter().all(|e| e.injected_position.is_some());
+    let travel = summary(&travels, |t| t.t0 <= cohort_end, sample, injection_recorded);
+    let path_length_per_m = Found::from_option(
+        lambda_from_path_length(travel.captured as u64, travel.distance_m),
+        || {
+            format!(
+                "{} decided particles travelled no distance: no path-length estimate",
+                travel.decided
+            )
+        },
+    );
+    let (rate_per_m, rate_window) = match lambda_from_rates(intervals, &travels, cohort_end) {
+        Ok((e, w)) => (Found::Value(e), Found::Value(w)),
+        Err(why) => (Found::missing(why.clone()), Found::missing(why)),
+    };
+
+    // Too short for a profile? Judged with λ from an estimator that does not use the profile.
+    let length_check = match (effluent_per_m.value(), path_length_per_m.value()) {
+        (Some(e), _) => Found::Value(profile_check(
+            e.value,
+            "effluent",
+            length,
+            profile_scatter.value(),
+        )),
+        (None, Some(p)) => Found::Value(profile_check(
+            p.value,
+            "path length",
+            length,
+            profile_scatter.value(),
+        )),
+        (None, None) => {
+            Found::missing("no effluent or path-length λ to judge the sample's length by".into())
+        }
+    };
+    let agreements = agreement(&[
+        ("effluent", &effluent_per_m),
+        ("path length", &path_length_per_m),
+        ("rates", &rate_per_m),
+        ("profile likelihood", &profile_per_m),
+        ("profile slope", &profile_binned_per_m),
+    ]);
 
     let v_particle = mean_particle_volume(events);
     let sigma_history = sigma_history(intervals, sample, v_particle);
     let lambda_best = effluent_per_m
         .value()
-        .map(|e| e.value)
-        .or(profile_per_m.value().map(|e| e.value));
-    let (rates, lambda_rate) = rate_check(intervals, sample, v_particle, lambda_best);
-    let rate_per_m = Found::from_option(
-        lambda_rate.map(|(l, n)| {
-            let half = Z95 / (n as f64).sqrt();
-            Estimate {
-                value: l,
-                low: l * (1.0 - half).max(0.0),
-                high: l * (1.0 + half),
-                count: n as usize,
-            }
-        }),
-        || "no particle retained at the end, or none in flight: no rate to compare".into(),
-    );
+        .or(path_length_per_m.value())
+        .map(|e| e.value);
+    let rates = rate_check(intervals, sample, v_particle, lambda_best, &travels);
 
     let table = lambda_windows(events, sample, &sigma_history, t_end, settings.windows);
     let fits = fit_windows(&table);
@@ -321,7 +370,18 @@ pub fn analyse(
         None => Found::missing("no β".into()),
     };
 
-    let (model, lambda_source) = choose_model(&fits, &effluent_per_m, &profile_per_m);
+    let profile_usable = length_check.value().is_some_and(|c| !c.too_short);
+    let (model, lambda_source) = choose_model(
+        &fits,
+        &effluent_per_m,
+        &path_length_per_m,
+        profile_per_m.value().filter(|_| profile_usable),
+        &agreements,
+    );
+    let core_uses = match model {
+        Some(_) => format!("The core prediction uses {lambda_source}."),
+        None => format!("No core prediction: {lambda_source}."),
+    };
     let beta_value = beta.value().copied();
     let sample_model = model.map(|m| {
         CoreFlood {
@@ -398,9 +458,17 @@ pub fn analyse(
             cohort,
             cohort_in_flight,
             effluent_per_m,
-            profile_per_m,
-            profile_binned_per_m,
+            path_length_per_m,
+            travel,
             rate_per_m,
+            rate_window,
+            profile_per_m,
+            profile_scatter,
+            profile_binned_per_m,
+            profile_binned_scatter,
+            profile_check: length_check,
+            agreement: agreements,
+            core_uses: core_uses.clone(),
             lambda_of_sigma: LambdaOfSigma { table, fits },
             beta: BetaResult {
                 table: k_points,
@@ -461,12 +529,15 @@ fn cohort_of(events: &[EventRow], sample: &SampleInfo, t_end: f64) -> (f64, Stri
     }
 }
 
-/// λ(σ) for the DBF solver: the fitted form the data support, else a constant λ from the
-/// effluent (or the profile).
+/// λ(σ) for the DBF solver and why: the fitted form the windows support, else a constant λ
+/// from the effluent, else from the path length, else from the profile (only when the sample is
+/// long enough for one: `profile`).
 fn choose_model(
     fits: &Found<LambdaOfSigmaFits>,
     effluent: &Found<Estimate>,
-    profile: &Found<Estimate>,
+    path_length: &Found<Estimate>,
+    profile: Option<&Estimate>,
+    agreement: &[Agreement],
 ) -> (Option<LambdaModel>, String) {
     if let Some(f) = fits.value() {
         match f.better {
@@ -476,7 +547,10 @@ fn choose_model(
                         lambda0: f.filling.lambda0,
                         epsilon: f.filling.epsilon,
                     }),
-                    "the filling fit λ0(1 + εσ) of the windows".into(),
+                    format!(
+                        "the filling fit λ0(1 + εσ) of the windows, since λ changes with σ ({}); a constant λ from any estimator would miss that",
+                        f.why
+                    ),
                 )
             }
             "langmuir" => {
@@ -486,23 +560,47 @@ fn choose_model(
                             lambda0: l.lambda0,
                             sigma_max: l.sigma_max,
                         }),
-                        "the Langmuir fit λ0(1 − σ/σ_max) of the windows".into(),
+                        format!(
+                            "the Langmuir fit λ0(1 − σ/σ_max) of the windows, since λ changes with σ ({}); a constant λ from any estimator would miss that",
+                            f.why
+                        ),
                     );
                 }
             }
             _ => {}
         }
     }
+    let agrees = |name: &str, other: &str| {
+        agreement
+            .iter()
+            .find(|a| a.estimator == name)
+            .is_some_and(|a| a.agrees_with.iter().any(|o| o == other))
+    };
     if let Some(e) = effluent.value() {
+        let check = match path_length.value() {
+            Some(_) if agrees("effluent", "path length") => {
+                "; the path-length estimate agrees with it within their intervals"
+            }
+            Some(_) => "; the path-length estimate does not agree with it within their intervals (see the agreement sentences)",
+            None => "",
+        };
         return (
             Some(LambdaModel::Constant { lambda0: e.value }),
-            "a constant λ from the effluent (λ(σ) not resolved by the run)".into(),
+            format!(
+                "a constant λ from the effluent (λ(σ) not resolved by the run): the effluent fraction e^(−λL) is what the DBF model must reproduce at the outlet, and it rests on every decided particle without assuming where or how fast they travelled{check}"
+            ),
         );
     }
-    if let Some(p) = profile.value().filter(|p| p.value > 0.0) {
+    if let Some(p) = path_length.value() {
         return (
             Some(LambdaModel::Constant { lambda0: p.value }),
-            "a constant λ from the retention profile (no effluent estimate)".into(),
+            "a constant λ from the path length (no effluent estimate: no particle passed, or none decided)".into(),
+        );
+    }
+    if let Some(p) = profile.filter(|p| p.value > 0.0) {
+        return (
+            Some(LambdaModel::Constant { lambda0: p.value }),
+            "a constant λ from the retention profile (no effluent or path-length estimate)".into(),
         );
     }
     (

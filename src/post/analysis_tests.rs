@@ -24,8 +24,8 @@ fn sample() -> SampleInfo {
     }
 }
 
-/// Particles injected at a constant rate over `t_end`; each moves at the pore velocity u/φ and
-/// is captured with probability λ per unit length (the kinetics of ∂σ/∂t = λuc), with λ taken at
+/// Particles injected at a constant rate over `t_end`; each moves at the pore velocity u/φ
+/// ([`draw_moving`]: at `speed_factor` times it) and is captured with probability λ per unit length (the kinetics of ∂σ/∂t = λuc), with λ taken at
 /// the bed retention σ it meets: σ when it enters, or with `seen` σ(t + τ/2) of that history
 /// (mid-transit). Retained where it stops inside [0, L], exits at L otherwise. Returns the
 /// events and an interval table of `rows` rows.
@@ -40,9 +40,24 @@ fn draw(
     rows: usize,
     seed: u64,
 ) -> (Vec<EventRow>, Vec<IntervalRow>) {
+    draw_moving(s, 1.0, lambda_of, seen, diameter, n, t_end, rows, seed)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn draw_moving(
+    s: &SampleInfo,
+    speed_factor: f64,
+    lambda_of: impl Fn(f64) -> f64,
+    seen: Option<&[(f64, f64)]>,
+    diameter: f64,
+    n: usize,
+    t_end: f64,
+    rows: usize,
+    seed: u64,
+) -> (Vec<EventRow>, Vec<IntervalRow>) {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let v = std::f64::consts::PI / 6.0 * diameter.powi(3);
-    let speed = s.length_m / s.pore_volume_time_s;
+    let speed = speed_factor * s.length_m / s.pore_volume_time_s;
     let mut pending: BinaryHeap<Reverse<u64>> = BinaryHeap::new();
     let mut retained_now = 0usize;
     let mut events = Vec::with_capacity(n);
@@ -54,7 +69,7 @@ fn draw(
         }
         let sigma = match seen {
             Some(h) => {
-                let t_mid = t + 0.5 * s.pore_volume_time_s;
+                let t_mid = t + 0.5 * s.pore_volume_time_s / speed_factor;
                 mean_over(h, t_mid, t_mid)
             }
             None => retained_now as f64 * v / s.bulk_volume(),
@@ -208,6 +223,19 @@ fn too_few_events_give_reasons_not_numbers() {
         Some("no flow re-solve after particles were retained: k(σ) has only the clean bed")
     );
     let json = serde_json::to_value(&a.filtration).unwrap();
+    // every estimator is a value with an interval or null with a reason
+    for key in [
+        "effluent_per_m",
+        "path_length_per_m",
+        "rate_per_m",
+        "profile_per_m",
+        "profile_binned_per_m",
+    ] {
+        let v = &json["lambda"][key];
+        let interval = v["value"].is_number() && v["low"].is_number() && v["high"].is_number();
+        let reasoned = v["value"].is_null() && v["reason"].is_string();
+        assert!(interval || reasoned, "{key}: {v}");
+    }
     assert!(json["lambda"]["lambda_of_sigma"]["fits"]["value"].is_null());
     assert!(json["lambda"]["beta"]["beta"]["value"].is_null());
 }
@@ -232,4 +260,172 @@ fn beta_comes_from_the_re_solves() {
     assert!((b.beta.value().unwrap() / beta - 1.0).abs() < 1e-9);
     assert!(b.beta_se.value().unwrap().abs() < 1e-6);
     assert_eq!(a.filtration.flow_solves, 3);
+}
+
+/// Events of particles injected at x = `x0` (m) one per second from t = 0, with the given fates
+/// ("r" retained at the position, "e" exited at L, "f" in flight), and a single interval row at
+/// `t_end`.
+fn constructed(
+    s: &SampleInfo,
+    x0: Option<f64>,
+    fates: &[(&str, f64)],
+    t_end: f64,
+) -> (Vec<EventRow>, Vec<IntervalRow>) {
+    let events: Vec<EventRow> = fates
+        .iter()
+        .enumerate()
+        .map(|(i, &(fate, x))| EventRow {
+            id: i as u64,
+            diameter: 1e-5,
+            injected_s: i as f64,
+            injected_position: x0.map(|x0| [x0, 0.0, 0.0]),
+            fate: match fate {
+                "r" => FateRecord::Retained {
+                    time: i as f64 + 0.5,
+                    position: [x, 0.0, 0.0],
+                    mechanism: Mechanism::Straining,
+                },
+                "e" => FateRecord::Exited {
+                    time: i as f64 + 0.5,
+                    position: [s.length_m + 1e-6, 0.0, 0.0],
+                },
+                _ => FateRecord::InFlight,
+            },
+        })
+        .collect();
+    let count = |f: &str| fates.iter().filter(|(g, _)| *g == f).count() as u64;
+    let intervals = vec![IntervalRow {
+        time_s: t_end,
+        pore_volumes: t_end / s.pore_volume_time_s,
+        injected: fates.len() as u64,
+        exited: count("e"),
+        retained: count("r"),
+        in_flight: count("f"),
+        permeability_m2: s.clean_permeability_m2,
+        pressure_drop_pa: 1.0,
+        painted_voxels: 0,
+    }];
+    (events, intervals)
+}
+
+#[test]
+fn path_length_lambda_is_captures_over_distance_exactly() {
+    // L = 4 mm. Three captures at 1, 2 and 3 mm and seven exits: from the inlet face the
+    // particles travelled 1 + 2 + 3 + 7·4 = 34 mm, so λ = 3/0.034 m; injected 0.5 mm in, each
+    // travelled 0.5 mm less: 3/0.029 m. Interval: Garwood's limits for 3 over the same distance.
+    let s = sample();
+    let mut fates = vec![("r", 1e-3), ("r", 2e-3), ("r", 3e-3)];
+    fates.extend([("e", 0.0); 7]);
+    let (lo3, hi3) = (0.618_672_1, 8.767_273);
+    for (x0, distance) in [(None, 0.034), (Some(0.0), 0.034), (Some(5e-4), 0.029)] {
+        let (events, intervals) = constructed(&s, x0, &fates, 20.0);
+        let a = analyse(&events, &intervals, &s, &PostSettings::default());
+        let l = &a.filtration.lambda;
+        let p = l.path_length_per_m.value().unwrap();
+        assert!((p.value - 3.0 / distance).abs() < 1e-9, "{x0:?}: {p:?}");
+        assert!((p.low - lo3 / distance).abs() < 1e-4, "{p:?}");
+        assert!((p.high - hi3 / distance).abs() < 1e-4, "{p:?}");
+        assert_eq!((l.travel.decided, l.travel.captured), (10, 3));
+        assert_eq!(
+            l.travel.measured_from.starts_with("the inlet face"),
+            x0.is_none()
+        );
+        // the effluent of the same particles: −ln(7/10)/L
+        let e = l.effluent_per_m.value().unwrap();
+        assert!((e.value - -(0.7f64.ln()) / 4e-3).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn the_rates_use_the_particles_own_speed() {
+    // Particles crossing at twice the pore velocity: half as many are in flight at a time, so
+    // the rate estimate assuming they move at u/φ comes out at twice λ; with the particles' own
+    // travel it recovers λ, like the path length.
+    let s = sample();
+    let lambda = 250.0;
+    let (events, intervals) = draw_moving(
+        &s,
+        2.0,
+        |_| lambda,
+        None,
+        1e-7,
+        200_000,
+        20.0 * 12.0,
+        400,
+        21,
+    );
+    let a = analyse(&events, &intervals, &s, &PostSettings::default());
+    let l = &a.filtration.lambda;
+    let r = l.rate_per_m.value().unwrap();
+    let p = l.path_length_per_m.value().unwrap();
+    let e = l.effluent_per_m.value().unwrap();
+    println!("speed 2 u/φ: rates {r:?}\npath length {p:?}\neffluent {e:?}");
+    for (name, x) in [("rates", r), ("path length", p), ("effluent", e)] {
+        assert!((x.value / lambda - 1.0).abs() < 0.02, "{name}: {x:?}");
+        assert!(x.low < lambda && lambda < x.high, "{name}: {x:?}");
+    }
+    assert!((l.travel.speed_over_pore_velocity - 2.0).abs() < 1e-9);
+    let w = l.rate_window.value().unwrap();
+    assert!((w.end_pore_volumes - 19.0).abs() < 0.06, "{w:?}");
+    // the old form: net retained / ((u/φ) ∫ N_in_flight dt)
+    let (mut t0, mut n0, mut flight) = (0.0, 0u64, 0.0);
+    for row in &intervals {
+        flight += 0.5 * (n0 + row.in_flight) as f64 * (row.time_s - t0);
+        (t0, n0) = (row.time_s, row.in_flight);
+    }
+    let retained = intervals.last().unwrap().retained as f64;
+    let old = retained * s.porosity / (s.darcy_velocity_m_s * flight);
+    assert!((old / lambda - 2.0).abs() < 0.04, "u/φ form: {old}");
+    // the estimators agree with each other; the sample (λL = 1) is long enough for a profile
+    let agree = &l.agreement[0];
+    assert_eq!(agree.estimator, "effluent");
+    assert!(agree.agrees_with.contains(&"path length".to_string()));
+    assert!(agree.agrees_with.contains(&"rates".to_string()));
+    assert!(!l.profile_check.value().unwrap().too_short);
+}
+
+#[test]
+fn a_short_sample_is_flagged_and_the_core_uses_the_effluent() {
+    // λL = 0.1: too short for a profile estimate; constant λ, so the core takes the effluent λ.
+    let s = sample();
+    let lambda = 25.0;
+    let (events, intervals) = draw(&s, |_| lambda, None, 1e-7, 100_000, 20.0 * 12.0, 200, 22);
+    let a = analyse(&events, &intervals, &s, &PostSettings::default());
+    let l = &a.filtration.lambda;
+    let c = l.profile_check.value().unwrap();
+    assert!(c.too_short && (c.lambda_l - 0.1).abs() < 0.01, "{c:?}");
+    assert!(
+        c.note
+            .starts_with("The sample is too short for a profile estimate"),
+        "{}",
+        c.note
+    );
+    let core = l.core_prediction.value().unwrap();
+    let e = l.effluent_per_m.value().unwrap();
+    assert_eq!(
+        core.lambda_model,
+        LambdaModel::Constant { lambda0: e.value }
+    );
+    assert!(
+        l.core_uses
+            .starts_with("The core prediction uses a constant λ from the effluent"),
+        "{}",
+        l.core_uses
+    );
+    // every estimator with its interval in results.json
+    let json = serde_json::to_value(&a.filtration).unwrap();
+    for key in [
+        "effluent_per_m",
+        "path_length_per_m",
+        "rate_per_m",
+        "profile_per_m",
+        "profile_binned_per_m",
+    ] {
+        let v = &json["lambda"][key];
+        assert!(
+            v["value"].is_number() && v["low"].is_number() && v["high"].is_number(),
+            "{key}: {v}"
+        );
+    }
+    assert_eq!(json["lambda"]["agreement"].as_array().unwrap().len(), 5);
 }

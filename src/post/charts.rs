@@ -284,7 +284,7 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
         },
     );
 
-    // Rate check, integrated: σ(t) measured against ∫ λ u c̄ dt.
+    // Rate check, integrated: σ(t) measured against ∫ λ × particle flux dt.
     let measured: Vec<(f64, f64)> = std::iter::once((0.0, 0.0))
         .chain(a.rates.iter().map(|r| (r.pore_volumes, r.sigma)))
         .collect();
@@ -313,7 +313,7 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
                         Mark::LineAndPoints,
                     ),
                     Series::new(
-                        "∫ λ u c dt: λ from the effluent, c = suspended volume / pore volume",
+                        "∫ λ u c dt: λ from the effluent, u c the particles' own flux",
                         predicted,
                         Mark::Line,
                     ),

@@ -244,6 +244,12 @@ const ROWS: &[(&str, &str, &str, Extract)] = &[
         read_number,
     ),
     (
+        "filtration.lambda.path_length_per_m",
+        "λ from the path length (95 %)",
+        "1/m",
+        read_number,
+    ),
+    (
         "filtration.lambda.profile_per_m",
         "λ from the profile (95 %)",
         "1/m",

@@ -1,10 +1,11 @@
 //! Histories and profiles read off a run's records: the effluent c_out/c_in against injected
 //! pore volumes, the retention profile σ(x) in slices, the bed retention σ(t), the measured rate
-//! of entrapment against λ u c, and k(σ) at the flow re-solves. σ is retained particle volume
+//! of entrapment against λ times the particles' own flux, and k(σ) at the flow re-solves. σ is retained particle volume
 //! per bulk volume and c suspended particle volume per pore volume (PHYSICS.md §1).
 
 use super::records::{EventRow, FateRecord, IntervalRow};
 use super::sample::SampleInfo;
+use super::travel::{travel_during, Transit};
 use crate::native::dem::Mechanism;
 use serde::Serialize;
 
@@ -172,7 +173,10 @@ pub fn mean_over(history: &[(f64, f64)], t0: f64, t1: f64) -> f64 {
 }
 
 /// The constitutive law checked interval by interval: measured dσ/dt of the whole sample
-/// against λ u c̄ with c̄ the mean suspended concentration (sample averages of ∂σ/∂t = λuc).
+/// against λ times the particle flux (sample averages of ∂σ/∂t = λuc, where uc is the particle
+/// volume flux). The flux is the particles' own: the axial distance they travelled during the
+/// interval (`travel::travel_during`, each at its own mean speed) times the particle volume,
+/// over the bulk volume and the interval's length, not u c̄ (which assumes they move at u/φ).
 #[derive(Clone, Debug, Serialize)]
 pub struct RateRow {
     pub time_s: f64,
@@ -180,49 +184,46 @@ pub struct RateRow {
     pub sigma: f64,
     /// Mean suspended concentration over the interval (volume per pore volume).
     pub c_mean: f64,
+    /// Axial distance travelled by the particles during the interval, m (particles still in
+    /// flight at the end of the record counted at the middle of their possible range).
+    pub particle_travel_m: f64,
     /// Measured dσ/dt, 1/s.
     pub measured_dsigma_dt: f64,
-    /// λ u c̄ with λ from the effluent, 1/s.
+    /// λ × particle flux with λ from the effluent, 1/s.
     pub predicted_dsigma_dt: Option<f64>,
 }
 
-/// Rows of the rate check and λ from the rates alone: net retained count over
-/// (u/φ) ∫ N_in_flight dt (counts; the mean particle volume cancels).
+/// Rows of the rate check, one per interval of the table before the sample clogged.
 pub fn rate_check(
     intervals: &[IntervalRow],
     sample: &SampleInfo,
     particle_volume: f64,
     lambda: Option<f64>,
-) -> (Vec<RateRow>, Option<(f64, u64)>) {
-    let (u, phi, vb) = (
-        sample.darcy_velocity_m_s,
-        sample.porosity,
-        sample.bulk_volume(),
-    );
+    transits: &[Transit],
+) -> Vec<RateRow> {
+    let (phi, vb) = (sample.porosity, sample.bulk_volume());
     let mut rows = Vec::new();
     let (mut t0, mut ret0, mut fl0) = (0.0, 0u64, 0u64);
-    let mut flight_time = 0.0;
     for r in intervals {
         let dt = r.time_s - t0;
         if dt > 0.0 && r.permeability_m2 > 0.0 {
             let c_mean = 0.5 * (fl0 + r.in_flight) as f64 * particle_volume / (phi * vb);
             let measured = (r.retained as f64 - ret0 as f64) * particle_volume / (vb * dt);
-            flight_time += 0.5 * (fl0 + r.in_flight) as f64 * dt;
+            let (least, most) = travel_during(transits, t0, r.time_s);
+            let travel = 0.5 * (least + most);
             rows.push(RateRow {
                 time_s: r.time_s,
                 pore_volumes: r.pore_volumes,
                 sigma: r.retained as f64 * particle_volume / vb,
                 c_mean,
+                particle_travel_m: travel,
                 measured_dsigma_dt: measured,
-                predicted_dsigma_dt: lambda.map(|l| l * u * c_mean),
+                predicted_dsigma_dt: lambda.map(|l| l * travel * particle_volume / (vb * dt)),
             });
         }
         (t0, ret0, fl0) = (r.time_s, r.retained, r.in_flight);
     }
-    let net = intervals.last().map(|r| r.retained).unwrap_or(0);
-    let lambda_rate =
-        (flight_time > 0.0 && net > 0).then(|| (net as f64 * phi / (u * flight_time), net));
-    (rows, lambda_rate)
+    rows
 }
 
 /// k/k0 of the pore space after each re-solve against σ of the painted particles (painted

@@ -1,6 +1,7 @@
 //! Estimators of the filtration coefficient λ from particle fates (PHYSICS.md §1):
 //! from the effluent, λ = −ln(c_out/c_in)/L, and from the retention profile, the decay rate of
-//! σ(x) ∝ e^(−λx). Each comes with a 95 % interval from counting statistics.
+//! σ(x) ∝ e^(−λx). Each comes with a 95 % interval from counting statistics alone; the
+//! profile's slice-to-slice scatter widens its interval in `profile_scatter`.
 
 use serde::Serialize;
 
@@ -103,9 +104,44 @@ pub fn lambda_from_profile(x: &[f64], length: f64) -> Option<Estimate> {
     })
 }
 
+/// Expected counts of `n` capture positions in `slices` equal slices of [0, L] under
+/// σ(x) ∝ e^(−λx) (λ in 1/m, either sign): n e^(−λ x_i) / Σ_j e^(−λ x_j), x_i the slice starts
+/// (the common factor (1 − e^(−λ Δx)) of equal slices cancels).
+pub fn profile_slice_expectation(lambda: f64, length: f64, slices: usize, n: f64) -> Vec<f64> {
+    let dx = length / slices.max(1) as f64;
+    let exponents: Vec<f64> = (0..slices).map(|i| -lambda * i as f64 * dx).collect();
+    let top = exponents.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let weights: Vec<f64> = exponents.iter().map(|&a| (a - top).exp()).collect();
+    let total: f64 = weights.iter().sum();
+    weights.iter().map(|w| n * w / total).collect()
+}
+
+/// Capture positions (m, in [0, L]) counted in `slices` equal slices.
+pub fn slice_counts(x: &[f64], length: f64, slices: usize) -> Vec<f64> {
+    let n = slices.max(1);
+    let mut counts = vec![0.0; n];
+    for &xi in x {
+        counts[((xi / length * n as f64) as usize).min(n - 1)] += 1.0;
+    }
+    counts
+}
+
+/// The weighted least-squares fit of ln(count) against the bin centres behind
+/// [`lambda_from_binned_profile`], with its scatter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BinnedFit {
+    /// λ = −slope, 1/m, with the counting-noise interval.
+    pub estimate: Estimate,
+    /// Σ w (ln c − fit)², w = c: the Pearson X² of the counts in the delta-method
+    /// approximation Var(ln c) ≈ 1/c.
+    pub chi2: f64,
+    /// Non-empty bins fitted.
+    pub points: usize,
+}
+
 /// λ from a binned retention profile: weighted least-squares slope of ln(count) against the bin
 /// centres (weights = counts, the inverse Poisson variance of ln count). Empty bins are left out.
-pub fn lambda_from_binned_profile(centres: &[f64], counts: &[f64]) -> Option<Estimate> {
+pub fn binned_profile_fit(centres: &[f64], counts: &[f64]) -> Option<BinnedFit> {
     let pts: Vec<(f64, f64, f64)> = centres
         .iter()
         .zip(counts)
@@ -125,12 +161,25 @@ pub fn lambda_from_binned_profile(centres: &[f64], counts: &[f64]) -> Option<Est
     }
     let slope = sxy / sxx;
     let half = Z95 / sxx.sqrt();
-    Some(Estimate {
-        value: -slope,
-        low: -slope - half,
-        high: -slope + half,
-        count: counts.iter().sum::<f64>() as usize,
+    let chi2 = pts
+        .iter()
+        .map(|p| p.2 * (p.1 - my - slope * (p.0 - mx)).powi(2))
+        .sum();
+    Some(BinnedFit {
+        estimate: Estimate {
+            value: -slope,
+            low: -slope - half,
+            high: -slope + half,
+            count: counts.iter().sum::<f64>() as usize,
+        },
+        chi2,
+        points: pts.len(),
     })
+}
+
+/// λ from a binned retention profile ([`binned_profile_fit`]) with its counting-noise interval.
+pub fn lambda_from_binned_profile(centres: &[f64], counts: &[f64]) -> Option<Estimate> {
+    binned_profile_fit(centres, counts).map(|f| f.estimate)
 }
 
 #[cfg(test)]
@@ -205,6 +254,23 @@ mod tests {
         let centres: Vec<f64> = (0..bins).map(|i| (i as f64 + 0.5) * dx).collect();
         let b = lambda_from_binned_profile(&centres, &counts).unwrap();
         assert!((b.value / lambda - 1.0).abs() < 0.03, "{b:?}");
+    }
+
+    #[test]
+    fn slice_expectations_follow_the_exponential_and_sum_to_n() {
+        // λ Δx = ln 2: each slice expects half the one before.
+        let e = profile_slice_expectation(2f64.ln() / 1e-4, 4e-4, 4, 150.0);
+        for (got, want) in e.iter().zip([80.0, 40.0, 20.0, 10.0]) {
+            assert!((got - want).abs() < 1e-12, "{e:?}");
+        }
+        assert_eq!(profile_slice_expectation(0.0, 1.0, 5, 10.0), vec![2.0; 5]);
+        // a steep growing profile neither overflows nor loses the total
+        let g = profile_slice_expectation(-1e7, 1e-3, 10, 7.0);
+        assert!((g.iter().sum::<f64>() - 7.0).abs() < 1e-12 && g[9] > 6.99);
+        assert_eq!(
+            slice_counts(&[0.0, 0.1, 0.45, 0.5, 1.0], 1.0, 4),
+            vec![2.0, 1.0, 1.0, 1.0]
+        );
     }
 
     #[test]

@@ -1,5 +1,6 @@
 //! Post-processing: from deposition records to λ, λ(σ), β, and a core-scale prediction.
 
+pub mod agreement;
 pub mod analysis;
 pub mod charts;
 pub mod compare;
@@ -11,10 +12,17 @@ pub mod fit;
 pub mod found;
 pub mod history;
 pub mod lambda;
+pub mod overdispersion;
+pub mod path_length;
 pub mod plots;
+pub mod poisson;
+pub mod profile_scatter;
+pub mod rate_estimate;
 pub mod records;
 pub mod report;
 pub mod sample;
+pub mod student_t;
+pub mod travel;
 pub mod vtk_field;
 pub mod vtk_polydata;
 pub mod windows;

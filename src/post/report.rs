@@ -4,6 +4,7 @@ use super::analysis::Analysis;
 use super::dbf_solver::LambdaModel;
 use super::found::Found;
 use super::lambda::Estimate;
+use super::overdispersion::Scatter;
 use super::sample::SampleInfo;
 use std::fmt::Write;
 
@@ -14,6 +15,21 @@ fn est(e: &Found<Estimate>) -> String {
             e.value, e.low, e.high, e.count
         ),
         Found::Missing { reason, .. } => format!("— ({reason})"),
+    }
+}
+
+/// ", slices scatter ĉ = … (interval widened ×…)" after a profile estimate.
+fn scatter(s: &Found<Scatter>) -> String {
+    match s {
+        Found::Value(s) if s.widening > 1.0 => format!(
+            "; slices scatter ĉ = {:.1} times the counting variance: interval widened {:.2}× from {:.0} – {:.0}",
+            s.dispersion, s.widening, s.counting_low, s.counting_high
+        ),
+        Found::Value(s) => format!(
+            "; slices within counting noise (ĉ = {:.2})",
+            s.dispersion
+        ),
+        Found::Missing { reason, .. } => format!("; {reason}"),
     }
 }
 
@@ -104,20 +120,57 @@ pub fn report_markdown(
     );
     let _ = writeln!(
         w,
-        "| retention profile (likelihood) | {} |",
-        est(&l.profile_per_m)
+        "| path length, captures / distance travelled | {} |",
+        est(&l.path_length_per_m)
     );
     let _ = writeln!(
         w,
-        "| retention profile (slope of ln σ) | {} |",
-        est(&l.profile_binned_per_m)
+        "| rates, dσ/dt = λ × the particles' own flux{} | {} |",
+        match &l.rate_window {
+            Found::Value(r) => format!(", 0 – {:.2} pore volumes", r.end_pore_volumes),
+            Found::Missing { .. } => String::new(),
+        },
+        est(&l.rate_per_m)
     );
-    let _ = writeln!(w, "| rates, dσ/dt = λ u c | {} |\n", est(&l.rate_per_m));
     let _ = writeln!(
         w,
-        "Cohort of the effluent and profile estimates: {}. Of that cohort, {} particles still in flight are left out.\n",
+        "| retention profile (likelihood) | {}{} |",
+        est(&l.profile_per_m),
+        scatter(&l.profile_scatter)
+    );
+    let _ = writeln!(
+        w,
+        "| retention profile (slope of ln σ) | {}{} |\n",
+        est(&l.profile_binned_per_m),
+        scatter(&l.profile_binned_scatter)
+    );
+    let _ = writeln!(
+        w,
+        "Cohort of the effluent, path-length and profile estimates: {}. Of that cohort, {} particles still in flight are left out.\n",
         l.cohort, l.cohort_in_flight
     );
+    let t = &l.travel;
+    let _ = writeln!(
+        w,
+        "The cohort's {} decided particles travelled {:.4} m along the axis in {:.3} s of flight (distances from {}): a mean axial speed of {:.3e} m/s, {:.2} times the pore velocity u/φ{}. The path-length and rate estimates use these travels, not u/φ.\n",
+        t.decided,
+        t.distance_m,
+        t.particle_time_s,
+        t.measured_from,
+        t.mean_axial_speed_m_s,
+        t.speed_over_pore_velocity,
+        t.median_crossing_pore_volumes
+            .map(|m| format!("; those that crossed took a median {m:.2} pore volumes"))
+            .unwrap_or_default()
+    );
+    if let Found::Value(c) = &l.profile_check {
+        let _ = writeln!(w, "{}\n", c.note);
+    }
+    let _ = writeln!(w, "Agreement within the 95 % intervals:\n");
+    for a in &l.agreement {
+        let _ = writeln!(w, "- {}", a.sentence);
+    }
+    let _ = writeln!(w, "\n{}\n", l.core_uses);
     let _ = writeln!(w, "### λ(σ) over windows of injected volume\n");
     let _ = writeln!(w, "| pore volumes | decided | σ | λ, 1/m (95 %) |");
     let _ = writeln!(w, "|---|---:|---:|---|");

@@ -183,7 +183,9 @@ fn hard_tau_p_a_thousand_times_below_the_contact_step() {
 
 #[test]
 fn hard_ten_percent_inlet_concentration() {
-    let r = run_case("bridging-10pct", &["coupling.pore_volumes=0.5"]);
+    // the whole pore volume of the case: with the local-duct closure the narrow throats carry
+    // less of the flow than with the linear one, and 0.5 PV held no bridged particle (1 PV: 3)
+    let r = run_case("bridging-10pct", &[]);
     assert!(r.count("injected") > 250, "{}", r.stdout);
     let bridging = r.filtration()["mechanisms"]["bridging"].as_u64().unwrap();
     assert!(bridging >= 1, "{}", r.stdout);

@@ -17,7 +17,9 @@
 //!   or the downstream clearance is below its radius: the largest φ over a disk of radius 1.5 a
 //!   perpendicular to the local flow is < a on one of the disks ½, 1, 1½ and 2 radii ahead of
 //!   the centre (the passage ahead cannot take it; robust against voxel steps that hide part of
-//!   a contact ring, and against a particle stopped at the mouth of a throat);
+//!   a contact ring, and against a particle stopped at the mouth of a throat). The downstream
+//!   test applies only where the flow outruns settling (|u_f| > v_t): a particle at rest in
+//!   still fluid, such as the floor of a dead-end pocket, is not carried into anything ahead;
 //! - **Bridging**: not strained, at least one particle contact, and two opposed normals among all
 //!   its contacts (walls and particles): a member of an arch of particles across a throat, each
 //!   smaller than the throat (else the wall pair alone would have classified it as straining);
@@ -225,7 +227,11 @@ pub fn assess(
             parts.push([d[0] / dist, d[1] / dist, d[2] / dist]);
         }
     }
-    let narrow = downstream_clearance(walls, probe.x, a, probe.u) < a;
+    // "downstream" is where the flow carries the particle; where settling outruns the flow (a
+    // particle come to rest in still fluid, e.g. on the floor of a dead-end pocket) nothing
+    // carries it into the passage ahead, so only wedging between walls can strain it
+    let carried = norm(probe.u) > vt;
+    let narrow = carried && downstream_clearance(walls, probe.x, a, probe.u) < a;
     Some(classify(&wall, &parts, narrow, p.capture.opposed_cos))
 }
 

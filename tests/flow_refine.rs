@@ -105,12 +105,10 @@ fn native_refine_splits_the_grid_not_the_geometry_and_quarters_the_wall_error() 
     assert_eq!(cells(&r1), 8 * 4 * 4);
     assert_eq!(cells(&r2), 8 * cells(&r1));
     // outputs on the fine grid; plan.yaml reruns the refinement
-    let vti = std::fs::read_to_string(d.join("native_r2/vtk/flow_x.vti")).unwrap();
-    assert!(
-        vti.contains("WholeExtent=\"0 16 0 12 0 8\""),
-        "{}",
-        &vti[..400]
-    );
+    // the XML header (the appended data behind it is binary)
+    let vti = std::fs::read(d.join("native_r2/vtk/flow_x.vti")).unwrap();
+    let head = String::from_utf8_lossy(&vti[..vti.len().min(600)]);
+    assert!(head.contains("WholeExtent=\"0 16 0 12 0 8\""), "{head}");
     let plan = std::fs::read_to_string(d.join("native_r2/plan.yaml")).unwrap();
     assert!(plan.contains("refine: 2"), "{plan}");
     let plan = std::fs::read_to_string(d.join("native_r1/plan.yaml")).unwrap();

@@ -129,3 +129,81 @@ fn a_run_that_cannot_start_writes_no_results() {
     );
     assert!(!d.join("run/results.json").exists());
 }
+
+#[test]
+fn the_flow_vti_holds_the_arrays_the_output_section_asks_for() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // a 2 x 2 duct along x through 8 x 4 x 4 voxels of 2 µm (0 pore, 1 solid)
+    let mut bytes = vec![1u8; 128];
+    for k in 1..3 {
+        for j in 1..3 {
+            for i in 0..8 {
+                bytes[i + 8 * (j + 4 * k)] = 0;
+            }
+        }
+    }
+    std::fs::write(d.join("duct.raw"), bytes).unwrap();
+    std::fs::write(
+        d.join("m.yaml"),
+        "version: 1\nname: duct\nimage: { path: duct.raw, dims: [8, 4, 4], voxel_size: 2 um }\n",
+    )
+    .unwrap();
+    let head = |run: &str| {
+        let b = std::fs::read(d.join(run).join("vtk/flow_x.vti")).unwrap();
+        // the XML up to the `_` that opens the binary appended data
+        let open = b"<AppendedData encoding=\"raw\">\n   _";
+        let at = b.windows(open.len()).position(|w| w == open).unwrap() + open.len();
+        (String::from_utf8(b[..at].to_vec()).unwrap(), b.len())
+    };
+    // the default: U, p and fluid, zlib-compressed
+    let (ok, _, err) = poretrap_parts(d, &["run", "m.yaml", "--out", "default"]);
+    assert!(ok, "{err}");
+    let (xml, _) = head("default");
+    assert!(
+        xml.contains("header_type=\"UInt64\" compressor=\"vtkZLibDataCompressor\""),
+        "{xml}"
+    );
+    for name in ["U", "p", "fluid"] {
+        assert!(xml.contains(&format!("Name=\"{name}\"")), "{xml}");
+    }
+    let plan = std::fs::read_to_string(d.join("default/plan.yaml")).unwrap();
+    assert!(plan.contains("output:\n  flow_fields:\n  - velocity\n  - pressure\n  - fluid\n  vtk_compression: zlib"), "{plan}");
+    // pressure alone, uncompressed: 128 values of 4 bytes behind an 8-byte count
+    let (ok, _, err) = poretrap_parts(
+        d,
+        &[
+            "run",
+            "m.yaml",
+            "--out",
+            "p",
+            "--set",
+            "output.flow_fields=[pressure]",
+            "--set",
+            "output.vtk_compression=none",
+        ],
+    );
+    assert!(ok, "{err}");
+    let (xml, len) = head("p");
+    assert!(
+        !xml.contains("compressor") && !xml.contains("Name=\"U\""),
+        "{xml}"
+    );
+    let footer = "\n  </AppendedData>\n</VTKFile>\n".len();
+    assert_eq!(len, xml.len() + 8 + 4 * 128 + footer, "{xml}");
+    // none: no .vti, the rest as usual
+    let (ok, _, err) = poretrap_parts(
+        d,
+        &[
+            "run",
+            "m.yaml",
+            "--out",
+            "none",
+            "--set",
+            "output.flow_fields=[]",
+        ],
+    );
+    assert!(ok, "{err}");
+    assert!(!d.join("none/vtk/flow_x.vti").exists());
+    assert!(d.join("none/results.json").is_file());
+}

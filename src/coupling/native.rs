@@ -74,6 +74,11 @@ impl NativeFlow {
     pub fn clean_field(&self) -> Option<&FluidField> {
         self.clean.as_ref().or(self.last.as_ref())
     }
+
+    /// [`Self::clean_field`], taken (the run's outputs keep it without a copy).
+    pub fn into_clean_field(self) -> Option<FluidField> {
+        self.clean.or(self.last)
+    }
 }
 
 impl NativeFlow {

@@ -10,6 +10,7 @@ pub mod parse;
 pub mod quantity;
 pub mod raw;
 pub mod raw_hpc;
+pub mod raw_output;
 pub mod raw_particles;
 pub mod raw_post;
 pub mod validate;

@@ -34,6 +34,9 @@ pub struct Manifest {
     /// Post-processing of the records and the core of the core-scale prediction.
     #[serde(default)]
     pub post: super::raw_post::PostSection,
+    /// Which large optional outputs (the .vti flow fields) are written, and how.
+    #[serde(default)]
+    pub output: super::raw_output::OutputSection,
     /// Batch-job resources for `poretrap export` (SLURM); absent: one node, flow.processes tasks.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hpc: Option<super::raw_hpc::HpcSection>,

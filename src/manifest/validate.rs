@@ -2,13 +2,15 @@
 
 use super::error::ManifestError;
 use super::raw::*;
+use super::raw_output::{FlowFieldName, OutputSection, VtkCompressionName};
 use crate::geom::Axis;
 use crate::image::raw::{ByteOrder, SampleType};
 use crate::image::read::ReadOptions;
 use crate::image::segment::Segmentation;
 use crate::native::stokes::WallClosure;
 use crate::pipeline::plan::{
-    FlowDrive, FlowMeshKind, FlowPlan, FlowSolverKind, ImagePlan, Plan, SideCondition,
+    FlowDrive, FlowFieldKind, FlowMeshKind, FlowPlan, FlowSolverKind, ImagePlan, OutputPlan, Plan,
+    SideCondition, VtkCompression,
 };
 use std::path::{Path, PathBuf};
 
@@ -41,6 +43,7 @@ pub fn validate(manifest: &Manifest, file: &Path) -> Result<Plan, ManifestError>
         None => None,
     };
     let post = super::validate_post::validate_post(&manifest.post).map_err(bad)?;
+    let output = validate_output(&manifest.output).map_err(bad)?;
     let hpc =
         super::validate_hpc::validate_hpc(manifest.hpc.as_ref(), flow.processes).map_err(bad)?;
     Ok(Plan {
@@ -52,6 +55,32 @@ pub fn validate(manifest: &Manifest, file: &Path) -> Result<Plan, ManifestError>
         flow,
         particles,
         post,
+        output,
+    })
+}
+
+fn validate_output(output: &OutputSection) -> Result<OutputPlan, String> {
+    let mut flow_fields = Vec::new();
+    for &f in &output.flow_fields {
+        let kind = match f {
+            FlowFieldName::Velocity => FlowFieldKind::Velocity,
+            FlowFieldName::Pressure => FlowFieldKind::Pressure,
+            FlowFieldName::Fluid => FlowFieldKind::Fluid,
+        };
+        if flow_fields.contains(&kind) {
+            return Err(format!(
+                "output.flow_fields: {} is listed twice",
+                serde_yaml::to_string(&f).unwrap_or_default().trim()
+            ));
+        }
+        flow_fields.push(kind);
+    }
+    Ok(OutputPlan {
+        flow_fields,
+        vtk_compression: match output.vtk_compression {
+            VtkCompressionName::Zlib => VtkCompression::Zlib,
+            VtkCompressionName::None => VtkCompression::None,
+        },
     })
 }
 

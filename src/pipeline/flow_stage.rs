@@ -92,12 +92,19 @@ pub struct FlowOutcome {
     pub summary: FlowSummary,
     pub dims: [usize; 3],
     pub voxel_size: f64,
-    /// Velocity at voxel centres, m/s, x fastest; zero in solid.
-    pub cell_velocity: Vec<[f32; 3]>,
-    /// Pressure at voxel centres, Pa (native only).
-    pub pressure: Option<Vec<f32>>,
+    /// The solved field, as the solver keeps it.
+    pub field: SolvedField,
     /// One row per solver iteration: how the flow rate (hence k) approached its final value.
     pub convergence: Vec<ConvergenceRow>,
+}
+
+/// A solved field for the outputs (vtk/flow_<axis>.vti), kept as compact as its solver gives it.
+pub enum SolvedField {
+    /// The native solver's field: sparse (fluid cells only; about 36 bytes each), its MAC face
+    /// velocities averaged to voxel centres when written.
+    Native(Box<FluidField>),
+    /// Velocity at voxel centres, m/s, x fastest, zero in solid (OpenFOAM; no pressure).
+    Centres(Vec<[f32; 3]>),
 }
 
 /// One iteration of a flow solve, as written to tables/flow_convergence_<axis>.csv.
@@ -155,7 +162,7 @@ pub fn solve_flow(
 ) -> Result<FlowOutcome> {
     match flow.solver {
         FlowSolverKind::Native => solve_native(&flow_grid(fluid, flow), flow, axis)
-            .map(|f| outcome_of_native(&f, flow.refine)),
+            .map(|f| outcome_of_native(f, flow.refine)),
         // the case writer splits the voxels itself (flow.refine is in the case spec), so that
         // the case says so in its comments
         FlowSolverKind::OpenFoam => solve_openfoam(fluid, flow, axis, cases_dir),
@@ -186,8 +193,22 @@ pub fn solve_native(fluid: &PoreMask, flow: &FlowPlan, axis: Axis) -> Result<Flu
     Ok(field)
 }
 
-/// The run's flow outputs of a native solve on a grid refined `refine` times.
-pub fn outcome_of_native(field: &FluidField, refine: usize) -> FlowOutcome {
+/// The run's flow outputs of a native solve on a grid refined `refine` times (the field is
+/// kept as it is: sparse).
+pub fn outcome_of_native(field: FluidField, refine: usize) -> FlowOutcome {
+    let convergence = field
+        .residual_history
+        .iter()
+        .zip(&field.flow_rate_history_m3_s)
+        .zip(&field.elapsed_history_s)
+        .enumerate()
+        .map(|(i, ((&r, &q), &t))| ConvergenceRow {
+            iteration: i + 1,
+            elapsed_s: t,
+            flow_rate_m3_s: q,
+            relative_residual: Some(r),
+        })
+        .collect();
     FlowOutcome {
         permeability: Permeability::new(field.axis, field.permeability_m2),
         summary: FlowSummary {
@@ -207,21 +228,8 @@ pub fn outcome_of_native(field: &FluidField, refine: usize) -> FlowOutcome {
         },
         dims: field.dims,
         voxel_size: field.voxel_size,
-        cell_velocity: field.cell_velocity(),
-        pressure: Some(field.pressure_dense()),
-        convergence: field
-            .residual_history
-            .iter()
-            .zip(&field.flow_rate_history_m3_s)
-            .zip(&field.elapsed_history_s)
-            .enumerate()
-            .map(|(i, ((&r, &q), &t))| ConvergenceRow {
-                iteration: i + 1,
-                elapsed_s: t,
-                flow_rate_m3_s: q,
-                relative_residual: Some(r),
-            })
-            .collect(),
+        convergence,
+        field: SolvedField::Native(Box::new(field)),
     }
 }
 
@@ -335,12 +343,13 @@ pub fn outcome_of_openfoam(solve: &FoamSolve) -> FlowOutcome {
         },
         dims: case.dims,
         voxel_size: case.voxel_size,
-        cell_velocity: result
-            .velocity
-            .iter()
-            .map(|v| [v[0] as f32, v[1] as f32, v[2] as f32])
-            .collect(),
-        pressure: None,
+        field: SolvedField::Centres(
+            result
+                .velocity
+                .iter()
+                .map(|v| [v[0] as f32, v[1] as f32, v[2] as f32])
+                .collect(),
+        ),
         convergence: result
             .flow_rate_history
             .iter()

@@ -5,6 +5,7 @@ pub mod compare;
 pub mod convergence;
 pub mod export;
 pub mod flow_stage;
+pub mod flow_vti;
 pub mod inspect;
 pub mod load;
 pub mod output;

@@ -218,8 +218,8 @@ pub fn run_particles(
         Some(lg) => Some(lg.close().context("particles (LIGGGHTS): closing")?),
         None => None,
     };
-    let clean_flow = match (&native_flow, &foam_flow) {
-        (Some(n), _) => n.clean_field().map(|f| outcome_of_native(f, 1)),
+    let clean_flow = match (native_flow, &foam_flow) {
+        (Some(n), _) => n.into_clean_field().map(|f| outcome_of_native(f, 1)),
         (None, Some(f)) => f.first_solve().map(outcome_of_openfoam),
         (None, None) => None,
     }

@@ -22,6 +22,34 @@ pub struct Plan {
     pub post: crate::post::analysis::PostSettings,
     /// Batch-job resources (`poretrap export`).
     pub hpc: crate::hpc::JobResources,
+    /// Which optional outputs are written, and how.
+    pub output: OutputPlan,
+}
+
+/// The run's optional outputs.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct OutputPlan {
+    /// Cell arrays of vtk/flow_<axis>.vti, in this order; empty: no .vti.
+    pub flow_fields: Vec<FlowFieldKind>,
+    pub vtk_compression: VtkCompression,
+}
+
+/// A cell array of the flow .vti.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FlowFieldKind {
+    /// `U`, m/s, at voxel centres.
+    Velocity,
+    /// `p`, Pa (native solver only).
+    Pressure,
+    /// `fluid`: 1 in the percolating pore voxels, 0 elsewhere.
+    Fluid,
+}
+
+/// How the .vti's appended binary data is stored.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VtkCompression {
+    Zlib,
+    None,
 }
 
 /// Which particle solver.

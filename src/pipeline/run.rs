@@ -3,15 +3,15 @@
 
 use super::checkpoint::{sha256_hex, CheckpointOptions};
 use super::flow_stage::{flow_grid, solve_flow, FlowOutcome, FlowSummary, Permeability};
+use super::flow_vti::write_flow_vti;
 use super::load::load_pore_mask;
 use super::output::{write_atomic, write_json};
 use super::particle_stage::run_particles;
-use super::plan::Plan;
+use super::plan::{OutputPlan, Plan};
 use super::post_stage::post_outputs;
 use super::provenance::{hash_file, host_name, Provenance};
 use crate::image::pore_space::{PerAxis, PoreSpace};
 use crate::image::voxel::PoreMask;
-use crate::post::vtk_field::{to_vti_bytes, voxel_field, CellArray};
 use crate::post::vtk_polydata::{to_vtp_bytes, voxel_surface, voxel_surface_faces};
 use crate::progress::Stage;
 use anyhow::{bail, Context, Result};
@@ -101,7 +101,7 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
     let mask = loaded.mask;
     let segmentation_threshold = loaded.threshold;
 
-    let mut fields = Vec::new();
+    let mut flows: Vec<(Permeability, FlowSummary)> = Vec::new();
     let mut work = None;
     let mut first_space: Option<(f64, f64, PerAxis<Option<f64>>)> = None;
     for &axis in &plan.flow.axes {
@@ -113,16 +113,22 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
             let s = space.summary();
             first_space = Some((s.porosity, s.connected_porosity, s.percolation_diameter_m));
         }
+        // Only the percolating cluster goes on: the distance map (4 bytes a voxel, 256 MB of
+        // the 2.9 GB the Berea 400³ solve held with it) is freed before the solve.
+        let PoreSpace {
+            fluid, distance, ..
+        } = space;
+        drop(distance);
         let t = Instant::now();
         let field = match &plan.particles {
             None => {
-                let field = solve_flow(&space.fluid, &plan.flow, axis, &out.join("cases"))?;
+                let field = solve_flow(&fluid, &plan.flow, axis, &out.join("cases"))?;
                 timings.flow += t.elapsed().as_secs_f64();
                 field
             }
             Some(particles) => {
                 let outcome = run_particles(
-                    &space.fluid,
+                    &fluid,
                     &plan.flow,
                     particles,
                     axis,
@@ -141,18 +147,15 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
                 outcome.clean_flow
             }
         };
-        fields.push((field, space.fluid));
+        // Written axis by axis, so that only one solved field is held at a time; the flow
+        // outputs are on the flow grid (the image split flow.refine³).
+        let t = Instant::now();
+        write_flow_outputs(out, &field, &flow_grid(&fluid, &plan.flow), &plan.output)?;
+        timings.output += t.elapsed().as_secs_f64();
+        flows.push((field.permeability, field.summary));
     }
     let (porosity, connected_porosity, percolation_diameter_m) =
         first_space.context("flow.axis: no axis to solve")?;
-
-    let t = Instant::now();
-    for (field, fluid) in &fields {
-        // the flow outputs are on the flow grid (the image split flow.refine³)
-        write_flow_outputs(out, field, &flow_grid(fluid, &plan.flow))?;
-    }
-    let fields: Vec<FlowOutcome> = fields.into_iter().map(|(f, _)| f).collect();
-    timings.output = t.elapsed().as_secs_f64();
     let t = Instant::now();
     // The same code as `poretrap post`: everything about the particles from the records.
     let checks = work.as_ref().map(|w| w.3.clone());
@@ -175,9 +178,9 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
         porosity,
         connected_porosity,
         percolation_diameter_m,
-        permeability: fields[0].permeability.clone(),
-        permeability_by_axis: fields.iter().map(|f| f.permeability.clone()).collect(),
-        flow: fields.iter().map(|f| f.summary.clone()).collect(),
+        permeability: flows[0].0.clone(),
+        permeability_by_axis: flows.iter().map(|f| f.0.clone()).collect(),
+        flow: flows.into_iter().map(|f| f.1).collect(),
         filtration,
         timings_s: Timings {
             total: start.elapsed().as_secs_f64(),
@@ -206,35 +209,21 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
 /// Larger voxel-face surfaces are not written (about 100 bytes a face).
 const MAX_SURFACE_FACES: usize = 4_000_000;
 
-/// vtk/flow_<axis>.vti (velocity at voxel centres, pressure, fluid mask) and
-/// tables/flow_convergence_<axis>.csv.
-fn write_flow_outputs(out: &Path, field: &FlowOutcome, fluid: &PoreMask) -> Result<()> {
+/// vtk/flow_<axis>.vti (the arrays of `output.flow_fields`: velocity at voxel centres,
+/// pressure, fluid mask), vtk/pore_surface.vtp and tables/flow_convergence_<axis>.csv.
+fn write_flow_outputs(
+    out: &Path,
+    field: &FlowOutcome,
+    fluid: &PoreMask,
+    output: &OutputPlan,
+) -> Result<()> {
     let axis = field.summary.axis;
-    let velocity: Vec<f32> = field.cell_velocity.iter().flatten().copied().collect();
-    let mut arrays = vec![CellArray {
-        name: "U".into(),
-        components: 3,
-        values: velocity,
-    }];
-    if let Some(p) = &field.pressure {
-        arrays.push(CellArray {
-            name: "p".into(),
-            components: 1,
-            values: p.clone(),
-        });
-    }
-    arrays.push(CellArray {
-        name: "fluid".into(),
-        components: 1,
-        values: fluid.pore.iter().map(|&p| f32::from(u8::from(p))).collect(),
-    });
-    let title = format!(
-        "poretrap {} flow along {axis}: U in m/s, p in Pa, fluid = percolating pore voxels",
-        field.summary.solver
-    );
-    let vtk = voxel_field(field.dims, field.voxel_size, &title, arrays);
-    let bytes = to_vti_bytes(vtk).context("encoding the flow field as .vti")?;
-    write_atomic(&out.join("vtk").join(format!("flow_{axis}.vti")), &bytes)?;
+    write_flow_vti(
+        &out.join("vtk").join(format!("flow_{axis}.vti")),
+        field,
+        fluid,
+        output,
+    )?;
     // The pore surface as voxel faces (a marching-cubes surface is the mesh module's job).
     let faces = voxel_surface_faces(fluid.dims, &fluid.pore);
     if faces <= MAX_SURFACE_FACES {

@@ -16,5 +16,7 @@ pub mod records;
 pub mod report;
 pub mod sample;
 pub mod vtk_field;
+#[cfg(test)]
+pub(crate) mod vtk_field_check;
 pub mod vtk_polydata;
 pub mod windows;

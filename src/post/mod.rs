@@ -25,5 +25,7 @@ pub mod sample;
 pub mod student_t;
 pub mod travel;
 pub mod vtk_field;
+#[cfg(test)]
+pub(crate) mod vtk_field_check;
 pub mod vtk_polydata;
 pub mod windows;

@@ -375,7 +375,7 @@ impl Grid {
         let wall_extra = match params.wall_closure {
             WallClosure::Linear => vec![[0.0f32; 3]; n + 1],
             WallClosure::LocalDuct => {
-                let mut extra = duct_closure(&nbr, &m, &walls2, &mut DuctFactors::default());
+                let mut extra = DuctFactors::with_shared(|f| duct_closure(&nbr, &m, &walls2, f));
                 extra.push([0.0; 3]);
                 extra
             }

@@ -186,13 +186,26 @@ fn rectangle_factors(s: usize, l: usize) -> HashMap<(u16, u16), f32> {
     out
 }
 
-/// The duct-closure factors, computed per rectangle on first use.
+/// The duct-closure factors, computed per rectangle on first use and kept for the process: they
+/// depend only on the rectangle, and a coupled run rebuilds the grid at every flow re-solve (the
+/// probes of `resolution` four times per cube), so recomputing the series there was repeated
+/// work of up to 48 × 48 × 240 terms per rectangle.
 #[derive(Default)]
 pub(crate) struct DuctFactors {
     rects: HashMap<(u16, u16), HashMap<(u16, u16), f32>>,
 }
 
+/// The process-wide table behind [`DuctFactors::shared`].
+static SHARED: std::sync::Mutex<Option<DuctFactors>> = std::sync::Mutex::new(None);
+
 impl DuctFactors {
+    /// Runs `f` with the process-wide table (deterministic: each entry is a pure function of
+    /// its rectangle, whoever computed it first).
+    pub fn with_shared<T>(f: impl FnOnce(&mut DuctFactors) -> T) -> T {
+        let mut guard = SHARED.lock().unwrap_or_else(|e| e.into_inner());
+        f(guard.get_or_insert_with(DuctFactors::default))
+    }
+
     /// C / C_linear for a face whose local duct is `ra` × `rb` (1 when the face has no wall).
     pub fn factor(&mut self, ra: Run, rb: Run) -> f32 {
         if ra.walls_touching() + rb.walls_touching() == 0 {

@@ -56,10 +56,13 @@ fn native_and_openfoam_agree_on_an_sc_cell() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     sc_cell(d, 24);
+    // OpenFOAM's voxel route discretises the voxel staircase with the standard (linear)
+    // no-slip term, so the native side of the comparison uses the same closure; the default
+    // local-duct closure is checked against the exact references in the solver's own tests.
     for solver in ["native", "openfoam"] {
         std::fs::write(
             d.join(format!("{solver}.yaml")),
-            format!("version: 1\nname: sc\nimage: {{ path: sc.mhd }}\nflow:\n  solver: {solver}\n  sides: symmetry\n"),
+            format!("version: 1\nname: sc\nimage: {{ path: sc.mhd }}\nflow:\n  solver: {solver}\n  sides: symmetry\n  wall_closure: linear\n  resolution_probes: 0\n"),
         )
         .unwrap();
         let (ok, log) = poretrap_parts(d, &["run", &format!("{solver}.yaml"), "--out", solver]);

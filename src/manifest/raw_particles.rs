@@ -29,6 +29,20 @@ pub enum LiggghtsWallsName {
     Voxel,
 }
 
+/// The wall correction of the drag (`native::dem::near_wall`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum NearWallName {
+    /// Faxén's correction when more than a tenth of the volume a particle centre can reach is
+    /// within one radius of a wall (`poretrap plan` prints the fraction); the default.
+    #[default]
+    Auto,
+    /// Stokes drag everywhere.
+    None,
+    /// Faxén's correction with the centre–wall distance (native DEM only).
+    Faxen,
+}
+
 /// The injected particles.
 #[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -83,6 +97,10 @@ pub struct ParticlesSection {
     /// reports as `filtration.work.wall_refine`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wall_refine: Option<usize>,
+    /// Wall correction of the drag: "auto" (default), "none" or "faxen" (Faxén's parallel-wall
+    /// law with the centre–wall distance; native DEM only).
+    #[serde(default)]
+    pub near_wall: NearWallName,
 }
 
 fn default_contact_step_fraction() -> f64 {

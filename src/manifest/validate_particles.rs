@@ -2,8 +2,8 @@
 
 use super::quantity::Length;
 use super::raw_particles::{CouplingSection, ParticlesSection, SizeClass};
-use super::raw_particles::{LiggghtsWallsName, ParticleSolverName};
-use crate::native::dem::{DemParams, SizeDistribution};
+use super::raw_particles::{LiggghtsWallsName, NearWallName, ParticleSolverName};
+use crate::native::dem::{DemParams, NearWall, SizeDistribution};
 use crate::pipeline::plan::{FlowPlan, ParticlePlan, ParticleSolverKind, WallMesh};
 
 pub fn validate_particles(
@@ -80,6 +80,9 @@ pub fn validate_particles(
             ));
         }
     }
+    if p.near_wall == NearWallName::Faxen && p.solver == ParticleSolverName::Liggghts {
+        return Err("particles.near_wall: faxen is the native DEM's wall correction of the drag; LIGGGHTS is given Stokes drag; use particles.solver: native, or near_wall: none".into());
+    }
     if c.darcy_velocity.si <= 0.0 {
         return Err(format!(
             "coupling.darcy_velocity: expected a positive velocity, got '{}'",
@@ -146,6 +149,11 @@ pub fn validate_particles(
         interval: c.interval.as_ref().map(|t| t.si),
         flow_update: c.flow_update,
         wall_refine: p.wall_refine,
+        near_wall: match (p.near_wall, p.solver) {
+            (_, ParticleSolverName::Liggghts) | (NearWallName::None, _) => NearWall::None,
+            (NearWallName::Faxen, _) => NearWall::Faxen,
+            (NearWallName::Auto, _) => NearWall::Auto,
+        },
     })
 }
 

@@ -16,9 +16,13 @@ use crate::coupling::openfoam::{FoamSolveRecord, OpenfoamFlow};
 use crate::coupling::run::{run_loop_from, AtBoundary, IntervalRecord, LoopState, Schedule};
 use crate::coupling::{FlowSolver, ParticleSolver, ParticleWork};
 use crate::geom::{volume, Axis};
+use crate::image::distance::{pore_distance, Outside};
 use crate::image::voxel::PoreMask;
 use crate::liggghts::{ExchangeStats, LiggghtsParticles, LiggghtsSetup};
-use crate::native::dem::{wall_refinement, EventKind, Mechanism, ParticleEvent};
+use crate::native::dem::{
+    choose_near_wall, near_wall_fraction, near_wall_radius, wall_refinement, EventKind, Mechanism,
+    NearWallChoice, ParticleEvent,
+};
 use crate::post::records::{FateRecord, EVENTS_HEADER};
 use crate::post::sample::SampleInfo;
 use crate::progress::Stage;
@@ -35,6 +39,24 @@ pub struct WorkReport {
     pub particle_steps_per_s_per_thread: f64,
     /// The particles' walls were on a grid this many times finer than the image.
     pub wall_refine: usize,
+    /// The wall correction of the drag, and why.
+    pub near_wall: NearWallChoice,
+}
+
+/// The wall correction of the drag for particles in the percolating pore space `fluid` along
+/// `axis` (`native::dem::near_wall`): the manifest's setting, `auto` decided from the fraction
+/// of the reachable volume within one radius of a wall, on the image's distance map with walls
+/// on the four sides (the DEM's walls). `poretrap plan` prints the same choice.
+pub fn near_wall_choice(
+    fluid: &PoreMask,
+    axis: Axis,
+    particles: &ParticlePlan,
+) -> Result<NearWallChoice> {
+    let a = near_wall_radius(&particles.dem.diameter);
+    let distance = pore_distance(fluid, Outside::FeatureOnSides(axis))
+        .context("particles.near_wall: distance map of the pore space")?;
+    let fraction = near_wall_fraction(&distance, fluid.voxel_size, a);
+    Ok(choose_near_wall(particles.near_wall, fraction, a))
 }
 
 /// Everything the particle stage hands back to the run.
@@ -131,11 +153,14 @@ pub fn run_particles(
             wall_refinement(fluid.voxel_size, 0.5 * d_min, volume(fluid.dims))
         }),
     };
+    let near_wall = near_wall_choice(fluid, axis, particles)?;
+    let mut dem = particles.dem.clone();
+    dem.faxen = near_wall.faxen;
     let mut native: Option<NativeParticles> = None;
     let mut external: Option<LiggghtsParticles> = None;
     let solver: &mut dyn ParticleSolver = match particles.solver {
         ParticleSolverKind::Native => native.insert(NativeParticles::new(
-            particles.dem.clone(),
+            dem.clone(),
             fluid,
             flow.as_ref(),
             axis,
@@ -157,7 +182,7 @@ pub fn run_particles(
             };
             external.insert(
                 LiggghtsParticles::new(
-                    particles.dem.clone(),
+                    dem.clone(),
                     fluid,
                     flow.as_ref(),
                     Some((axis, particles.concentration)),
@@ -236,12 +261,12 @@ pub fn run_particles(
             }
         }
     }
-    let checks =
-        super::run_checks::check_run(&run, &run.intervals, &particles.dem, pore_volume_time);
+    let checks = super::run_checks::check_run(&run, &run.intervals, &dem, pore_volume_time);
     let work = WorkReport {
         work: run.particle_work,
         particle_steps_per_s_per_thread: run.particle_work.steps_per_s_per_thread(),
         wall_refine: schedule.wall_refine,
+        near_wall,
     };
     Ok(ParticleOutcome {
         clean_flow,

@@ -79,6 +79,9 @@ pub struct ParticlePlan {
     pub flow_update: f64,
     /// Refinement of the particles' wall grid (None: `native::dem::wall_refinement`'s rule).
     pub wall_refine: Option<usize>,
+    /// Wall correction of the drag (`auto` decided at the run from the pore space; LIGGGHTS
+    /// runs are always `None`).
+    pub near_wall: crate::native::dem::NearWall,
 }
 
 pub use crate::liggghts::deck::WallMesh;

@@ -110,6 +110,13 @@ pub fn scene_plan(plan: &Plan) -> Result<ScenePlan> {
         concentration: particles.concentration,
     };
     let numbers = scene_numbers(&particles.dem, &inputs);
+    let near_wall = super::particle_stage::near_wall_choice(&space.fluid, axis, particles)?;
+    let mut choices = numbers.choices();
+    choices.push(Choice {
+        name: "near-wall fraction",
+        value: near_wall.near_wall_fraction.unwrap_or(0.0),
+        decision: near_wall.decision,
+    });
     Ok(ScenePlan {
         name: plan.name.clone(),
         porosity: summary.porosity,
@@ -118,7 +125,7 @@ pub fn scene_plan(plan: &Plan) -> Result<ScenePlan> {
         percolation_diameter_m: percolation,
         pore_velocity_m_s: Some(pore_velocity),
         throat_resolution: throats,
-        choices: numbers.choices(),
+        choices,
         numbers: Some(numbers),
     })
 }

@@ -28,6 +28,7 @@ mod drag;
 mod error;
 mod inject;
 mod integrate;
+mod near_wall;
 mod params;
 mod rolling;
 mod scene;
@@ -51,6 +52,10 @@ pub use drag::{
 };
 pub use error::DemError;
 pub use inject::{Injector, InjectorProgress};
+pub use near_wall::{
+    choose_near_wall, near_wall_fraction, near_wall_radius, NearWall, NearWallChoice,
+    NEAR_WALL_FRACTION,
+};
 pub use params::{CaptureParams, ContactModel, DemParams, Scheme, SizeDistribution};
 pub use rolling::{steady_glide, Glide};
 pub use scene::{scene_numbers, Choice, SceneInputs, SceneNumbers};

@@ -3,6 +3,7 @@
 mod capture;
 mod geometry;
 mod hard;
+mod near_wall;
 mod physics;
 mod rolling;
 mod walls;

@@ -1,0 +1,8 @@
+version: 1
+name: sc
+image:
+  path: sc.mhd
+particles:
+  diameter: 10 um
+  concentration: 1 %
+  near_wall: lubrication

@@ -285,3 +285,93 @@ fn the_flow_refine_study_takes_the_most_refined_level_as_its_reference() {
         );
     }
 }
+
+/// Both wall closures refined side by side on the zigzag duct (`--compare`): one line per
+/// scheme on one speed-against-error chart, the reference the finest level of the scheme named
+/// last, and the local-duct closure at one cell per voxel far closer to it than the linear one
+/// (session measurements: linear +123 %, local duct -12.6 % against the refined staircase).
+#[test]
+fn a_flow_refine_study_compares_the_two_wall_closures_on_one_chart() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    zigzag(d);
+    std::fs::write(d.join("m.yaml"), zigzag_yaml("native", 1)).unwrap();
+    let o = poretrap(
+        d,
+        &[
+            "convergence",
+            "m.yaml",
+            "--study",
+            "flow-refine",
+            "--levels",
+            "1,2,3",
+            "--compare",
+            "flow.wall_closure=linear,local_duct",
+            "--set",
+            "flow.resolution_probes=0",
+            "--out",
+            "conv",
+        ],
+    );
+    assert!(o.ok(), "{}", o.log());
+    let r: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("conv/convergence.json")).unwrap())
+            .unwrap();
+    assert_eq!(r["compare"], "flow.wall_closure");
+    let levels = r["levels"].as_array().unwrap();
+    let series: Vec<(&str, &str)> = levels
+        .iter()
+        .map(|l| (l["series"].as_str().unwrap(), l["value"].as_str().unwrap()))
+        .collect();
+    assert_eq!(
+        series,
+        [
+            ("linear", "1"),
+            ("linear", "2"),
+            ("linear", "3"),
+            ("local_duct", "1"),
+            ("local_duct", "2"),
+            ("local_duct", "3")
+        ]
+    );
+    assert_eq!(r["reference"]["Finest"], 5, "{}", r["reference"]);
+    let error = |i: usize| levels[i]["errors"][0][1]["error"].as_f64().unwrap();
+    assert_eq!(error(5), 0.0);
+    assert!(error(3) < 0.25 * error(0), "{} vs {}", error(3), error(0));
+    assert!(error(2) < error(1) && error(1) < error(0));
+    let svg = std::fs::read_to_string(d.join("conv/plots/speed_error.svg")).unwrap();
+    assert!(svg.contains("linear: flow.refine = 1 "), "{svg}");
+    assert!(svg.contains("local_duct: flow.refine = 1 "), "{svg}");
+    let csv = std::fs::read_to_string(d.join("conv/convergence.csv")).unwrap();
+    assert!(
+        csv.starts_with(
+            "folder,flow.wall_closure,flow.refine,fineness,status,wall_time_s,cpu_time_s,k_m2,"
+        ),
+        "{csv}"
+    );
+    let md = std::fs::read_to_string(d.join("conv/convergence.md")).unwrap();
+    assert!(
+        md.contains("Reference: the finest level that ran of the series named last (flow.wall_closure = local_duct), flow.refine = 3"),
+        "{md}"
+    );
+    // The studied key cannot also be the compared one.
+    let o = poretrap(
+        d,
+        &[
+            "convergence",
+            "m.yaml",
+            "--study",
+            "flow-refine",
+            "--compare",
+            "flow.refine=1,2",
+        ],
+    );
+    assert!(!o.ok());
+    assert!(
+        o.stderr.contains(
+            "--compare flow.refine: that is the studied key; give its values with --levels"
+        ),
+        "{}",
+        o.log()
+    );
+}

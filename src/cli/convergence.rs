@@ -46,6 +46,11 @@ pub struct Args {
     /// value each.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
+    /// A second key whose values run as separate series on the same levels and the same chart
+    /// (`--compare flow.wall_closure=linear,local_duct`: both schemes refined side by side);
+    /// without --reference, the finest level of the series named last is the reference.
+    #[arg(long, value_name = "KEY=V1,V2,...")]
+    compare: Option<String>,
     /// The quantity whose error the plot shows: permeability (default of flow-resolution and flow-refine) or
     /// retained-fraction (default of the particle studies), lambda, k-history.
     #[arg(long, value_enum)]
@@ -102,6 +107,28 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             levels.len()
         );
     }
+    let compare = match &args.compare {
+        None => None,
+        Some(c) => {
+            let (key, values) = poretrap::hpc::sweep::parse_set(c).map_err(|e| {
+                anyhow::anyhow!("--compare {c}: {}", e.split(": ").last().unwrap_or(&e))
+            })?;
+            if key == study.key() {
+                bail!("--compare {key}: that is the studied key; give its values with --levels");
+            }
+            if sets.iter().any(|(k, _)| *k == key) {
+                bail!("--compare {key}: the key is also fixed with --set; give it in one place");
+            }
+            if values.len() < 2 {
+                bail!(
+                    "--compare {key}: expected at least two values to compare, got {}",
+                    values.len()
+                );
+            }
+            sets.push((key.clone(), values));
+            Some(key)
+        }
+    };
     sets.push((study.key().to_string(), levels));
     let loaded = poretrap::manifest::from_path(&args.manifest)?;
     let variants = poretrap::manifest::overrides::variants(&loaded, &args.manifest, &sets)?;
@@ -115,6 +142,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         &command,
         quantity,
         args.reference,
+        compare.as_deref(),
     )?;
     print!("{text}");
     println!(

@@ -104,6 +104,9 @@ pub struct LevelRow {
 pub struct ConvergenceReport {
     pub study: Study,
     pub key: String,
+    /// The key whose values are compared as separate series (`--compare`), if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compare: Option<String>,
     pub quantity: StudyQuantity,
     pub reference: Option<Reference>,
     pub levels: Vec<LevelRow>,
@@ -161,18 +164,21 @@ pub fn run_study(
     command: &[String],
     quantity: StudyQuantity,
     given_reference: Option<f64>,
+    compare: Option<&str>,
 ) -> Result<(ConvergenceReport, String)> {
     let (runs, _) = run_sweep(variants, sets, out, load, command)?;
     let key = study.key();
+    let value_of = |r: &SweepRun, key: &str| {
+        r.values
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.clone())
+    };
     let levels: Vec<Level> = runs
         .iter()
         .map(|r| Level {
-            value: r
-                .values
-                .iter()
-                .find(|(k, _)| k == key)
-                .map(|(_, v)| v.clone())
-                .unwrap_or_default(),
+            value: value_of(r, key).unwrap_or_default(),
+            series: compare.and_then(|c| value_of(r, c)),
             fineness: study.fineness(&r.plan),
             wall_time_s: r.outcome.as_ref().ok().and(Some(r.wall_time_s)),
             cpu_time_s: r.outcome.as_ref().ok().and(Some(r.cpu_time_s)),
@@ -244,6 +250,7 @@ pub fn run_study(
     let report = ConvergenceReport {
         study,
         key: key.into(),
+        compare: compare.map(str::to_string),
         quantity,
         reference,
         levels: rows,
@@ -262,8 +269,13 @@ fn opt(v: Option<f64>) -> String {
 
 /// convergence.csv: one row per level.
 fn to_csv(r: &ConvergenceReport) -> String {
+    let series_column = r
+        .compare
+        .as_ref()
+        .map(|c| format!("{c},"))
+        .unwrap_or_default();
     let mut s = format!(
-        "folder,{},fineness,status,wall_time_s,k_m2,retained_fraction,lambda_effluent_per_m",
+        "folder,{series_column}{},fineness,status,wall_time_s,cpu_time_s,k_m2,retained_fraction,lambda_effluent_per_m",
         r.key
     );
     for q in StudyQuantity::ALL {
@@ -272,8 +284,13 @@ fn to_csv(r: &ConvergenceReport) -> String {
     s += ",pareto\n";
     for l in &r.levels {
         let res = l.level.result.as_ref().ok();
+        let series = match (&r.compare, &l.level.series) {
+            (Some(_), Some(v)) => format!("{v},"),
+            (Some(_), None) => ",".into(),
+            _ => String::new(),
+        };
         s += &format!(
-            "{},{},{:e},{},{},{},{},{},{}",
+            "{},{series}{},{:e},{},{},{},{},{},{}",
             l.folder,
             l.level.value,
             l.level.fineness,
@@ -294,15 +311,16 @@ fn to_csv(r: &ConvergenceReport) -> String {
 
 /// The printed table and the reference.
 fn render(r: &ConvergenceReport) -> String {
-    let mut header = vec![
-        "folder".to_string(),
+    let mut header = vec!["folder".to_string()];
+    header.extend(r.compare.clone());
+    header.extend([
         r.key.clone(),
         "wall time, s".into(),
         "CPU time, s".into(),
         "k, m²".into(),
         "retained / injected".into(),
         "λ effluent, 1/m".into(),
-    ];
+    ]);
     header.extend(
         StudyQuantity::ALL
             .iter()
@@ -315,15 +333,18 @@ fn render(r: &ConvergenceReport) -> String {
         .map(|l| {
             let res = l.level.result.as_ref().ok();
             let cell = |x: Option<f64>| x.map(show).unwrap_or_else(|| "—".into());
-            let mut row = vec![
-                l.folder.clone(),
+            let mut row = vec![l.folder.clone()];
+            if r.compare.is_some() {
+                row.push(l.level.series.clone().unwrap_or_default());
+            }
+            row.extend([
                 l.level.value.clone(),
                 cell(l.level.wall_time_s),
                 cell(l.level.cpu_time_s),
                 cell(res.and_then(|x| x.k_m2)),
                 cell(res.and_then(|x| x.scalar(StudyQuantity::RetainedFraction))),
                 cell(res.and_then(|x| x.scalar(StudyQuantity::Lambda))),
-            ];
+            ]);
             for (_, e) in &l.errors {
                 row.push(match (e.error, e.noise) {
                     (Some(x), Some(n)) => format!("{x:.3e} (noise {n:.1e})"),
@@ -347,8 +368,14 @@ fn render(r: &ConvergenceReport) -> String {
     );
     s += &match &r.reference {
         Some(Reference::Finest(i)) => format!(
-            "Reference: the finest level that ran, {} = {} ({}).\n\n",
-            r.key, r.levels[*i].level.value, r.levels[*i].folder
+            "Reference: the finest level that ran{}, {} = {} ({}).\n\n",
+            match (&r.compare, &r.levels[*i].level.series) {
+                (Some(c), Some(v)) => format!(" of the series named last ({c} = {v})"),
+                _ => String::new(),
+            },
+            r.key,
+            r.levels[*i].level.value,
+            r.levels[*i].folder
         ),
         Some(Reference::Given(v)) => format!("Reference: the given value {v:e}.\n\n"),
         None => "No reference: no level ran.\n\n".into(),

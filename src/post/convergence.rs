@@ -100,6 +100,10 @@ pub struct Level {
     /// The run's results, or why it failed (in JSON `{"value": null, "reason": ...}`).
     #[serde(serialize_with = "value_or_reason")]
     pub result: Result<LevelResult, String>,
+    /// The value of the compared key (`--compare`, e.g. the wall closure) this level ran
+    /// with; `None` in a single-series study.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub series: Option<String>,
 }
 
 /// A result as its value, a failure as `{"value": null, "reason": ...}` (as [`Found`]).
@@ -242,17 +246,23 @@ pub fn level_error(
     }
 }
 
-/// The reference of `levels`: the given value, else the finest level that ran.
+/// The reference of `levels`: the given value, else the finest level that ran; with compared
+/// series, the finest level of the series named last (`--compare key=a,b`: b is the scheme the
+/// others are measured against), else of any series.
 pub fn reference(levels: &[Level], given: Option<f64>) -> Option<Reference> {
     if let Some(v) = given {
         return Some(Reference::Given(v));
     }
-    levels
-        .iter()
-        .enumerate()
-        .filter(|(_, l)| l.result.is_ok())
-        .min_by(|a, b| a.1.fineness.total_cmp(&b.1.fineness))
-        .map(|(i, _)| Reference::Finest(i))
+    let last_series = levels.iter().rev().find_map(|l| l.series.clone());
+    let finest = |only: Option<&String>| {
+        levels
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| l.result.is_ok() && (only.is_none() || l.series.as_ref() == only))
+            .min_by(|a, b| a.1.fineness.total_cmp(&b.1.fineness))
+            .map(|(i, _)| Reference::Finest(i))
+    };
+    finest(last_series.as_ref()).or_else(|| finest(None))
 }
 
 /// Errors of every level in `q` (the reference level itself gets error 0).
@@ -373,22 +383,55 @@ pub fn speed_error_chart(
         return None;
     }
     let front = pareto_front(&points);
-    let mut series: Vec<Series> = points
-        .iter()
-        .map(|&(i, t, e)| {
-            Series::new(
-                format!(
-                    "{key} = {}: {:.3} s, error {:.3e}{}",
-                    levels[i].value,
-                    t,
-                    e,
-                    if front.contains(&i) { " (Pareto)" } else { "" }
-                ),
-                vec![(t, e)],
-                Mark::Points,
-            )
-        })
-        .collect();
+    let mut names: Vec<&String> = Vec::new();
+    for &(i, _, _) in &points {
+        if let Some(n) = &levels[i].series {
+            if !names.contains(&n) {
+                names.push(n);
+            }
+        }
+    }
+    let mut series: Vec<Series> = if names.is_empty() {
+        points
+            .iter()
+            .map(|&(i, t, e)| {
+                Series::new(
+                    format!(
+                        "{key} = {}: {:.3} s, error {:.3e}{}",
+                        levels[i].value,
+                        t,
+                        e,
+                        if front.contains(&i) { " (Pareto)" } else { "" }
+                    ),
+                    vec![(t, e)],
+                    Mark::Points,
+                )
+            })
+            .collect()
+    } else {
+        // One line per compared series through its levels from the coarsest to the finest,
+        // named in the legend.
+        names
+            .iter()
+            .map(|&n| {
+                let mut own: Vec<(usize, f64, f64)> = points
+                    .iter()
+                    .copied()
+                    .filter(|&(i, _, _)| levels[i].series.as_ref() == Some(n))
+                    .collect();
+                own.sort_by(|a, b| levels[b.0].fineness.total_cmp(&levels[a.0].fineness));
+                let values: Vec<String> = own
+                    .iter()
+                    .map(|&(i, _, e)| format!("{} {:.1e}", levels[i].value, e))
+                    .collect();
+                Series::new(
+                    format!("{n}: {key} = {}", values.join(", ")),
+                    own.iter().map(|p| (p.1, p.2)).collect(),
+                    Mark::LineAndPoints,
+                )
+            })
+            .collect()
+    };
     let front_line: Vec<(f64, f64)> = front
         .iter()
         .filter_map(|i| points.iter().find(|p| p.0 == *i).map(|p| (p.1, p.2)))
@@ -408,7 +451,12 @@ pub fn speed_error_chart(
     }
     let reference_text = match reference {
         Reference::Finest(i) => format!(
-            "reference {} ({:.3} s)",
+            "reference {}{} ({:.3} s)",
+            levels[*i]
+                .series
+                .as_ref()
+                .map(|n| format!("{n}, "))
+                .unwrap_or_default(),
             levels[*i].value,
             cost.of(&levels[*i]).unwrap_or(f64::NAN)
         ),
@@ -442,6 +490,7 @@ mod tests {
                 k_m2: Some(k),
                 ..LevelResult::default()
             }),
+            series: None,
         }
     }
 
@@ -458,6 +507,7 @@ mod tests {
                 wall_time_s: None,
                 cpu_time_s: None,
                 result: Err("does not percolate".into()),
+                series: None,
             },
         ];
         let r = reference(&levels, None).unwrap();
@@ -493,6 +543,48 @@ mod tests {
         let e = errors(&levels, &Reference::Given(1.0), StudyQuantity::Permeability);
         assert_eq!(e[1].error, Some(0.0));
         assert!((e[3].error.unwrap() - 0.2).abs() < 1e-12);
+    }
+
+    /// Two schemes refined side by side (`--compare`): the reference is the finest level of the
+    /// series named last, and each series is one line of the chart.
+    #[test]
+    fn compared_series_share_the_last_series_finest_level_as_reference() {
+        let of = |series: &str, value: &str, fineness: f64, t: f64, k: f64| Level {
+            series: Some(series.into()),
+            ..level(value, fineness, t, k)
+        };
+        let levels = vec![
+            of("linear", "1", 1.0, 1.0, 1.4),
+            of("linear", "2", 0.5, 8.0, 1.1),
+            of("local_duct", "1", 1.0, 1.2, 1.03),
+            of("local_duct", "2", 0.5, 9.0, 1.0),
+        ];
+        let r = reference(&levels, None).unwrap();
+        assert_eq!(r, Reference::Finest(3));
+        let e = errors(&levels, &r, StudyQuantity::Permeability);
+        let (chart, front) = speed_error_chart(
+            "t",
+            "flow.refine",
+            &levels,
+            &e,
+            StudyQuantity::Permeability,
+            &r,
+            Cost::Wall,
+        )
+        .unwrap();
+        // linear 1, linear 2, local_duct 1 have errors; local_duct 1 beats both linear levels.
+        assert_eq!(front, vec![0, 2]);
+        let labels: Vec<&str> = chart.series.iter().map(|s| s.label.as_str()).collect();
+        assert_eq!(
+            labels,
+            [
+                "linear: flow.refine = 1 4.0e-1, 2 1.0e-1",
+                "local_duct: flow.refine = 1 3.0e-2",
+                "Pareto front"
+            ]
+        );
+        assert_eq!(chart.series[0].points.len(), 2);
+        assert_eq!(chart.title, "t: reference local_duct, 2 (9.000 s)");
     }
 
     #[test]

@@ -76,7 +76,9 @@ fn results_without_timings(out: &Path) -> serde_json::Value {
     let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
     v.as_object_mut().unwrap().remove("timings_s");
     for f in v["flow"].as_array_mut().unwrap() {
-        f.as_object_mut().unwrap().remove("time_s");
+        for t in ["time_s", "setup_s", "iterations_s"] {
+            f.as_object_mut().unwrap().remove(t);
+        }
     }
     // The particle solver's wall time and the rate derived from it; its step counts stay.
     let work = v["filtration"]["work"].as_object_mut().unwrap();

@@ -83,6 +83,12 @@ pub struct FlowSummary {
     pub mesh: Option<MeshReport>,
     /// Wall time of the solve including meshing, s.
     pub time_s: f64,
+    /// Native only: of `time_s`, the setup (grid, wall closure, multigrid hierarchy) and the
+    /// iterations, s.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub setup_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iterations_s: Option<f64>,
     /// The discretisation error of k estimated on probe sub-volumes (`resolution.rs`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub resolution: Option<Resolution>,
@@ -242,6 +248,8 @@ pub fn outcome_of_native(field: FluidField, refine: usize) -> FlowOutcome {
             case_dir: None,
             mesh: None,
             time_s: field.time_s,
+            setup_s: Some(field.setup_s),
+            iterations_s: Some(field.solve_s),
             resolution: None,
         },
         dims: field.dims,
@@ -358,6 +366,8 @@ pub fn outcome_of_openfoam(solve: &FoamSolve) -> FlowOutcome {
                 gmsh_script: result.gmsh_script.clone(),
             }),
             time_s: solve.time_s,
+            setup_s: None,
+            iterations_s: None,
             resolution: None,
         },
         dims: case.dims,

@@ -16,12 +16,13 @@ use crate::coupling::openfoam::{FoamSolveRecord, OpenfoamFlow};
 use crate::coupling::run::{run_loop_from, AtBoundary, IntervalRecord, LoopState, Schedule};
 use crate::coupling::{FlowSolver, ParticleSolver, ParticleWork};
 use crate::geom::{volume, Axis};
-use crate::image::distance::{pore_distance, Outside};
+use crate::image::distance::{pore_distance, pore_squared_distance, Outside};
+use crate::image::percolation::percolation_diameter_from;
 use crate::image::voxel::PoreMask;
 use crate::liggghts::{ExchangeStats, LiggghtsParticles, LiggghtsSetup};
 use crate::native::dem::{
-    choose_near_wall, near_wall_fraction, near_wall_radius, wall_refinement, EventKind, Mechanism,
-    NearWallChoice, ParticleEvent,
+    choose_near_wall, near_wall_fraction, near_wall_radius, wall_mask, wall_refinement, EventKind,
+    Mechanism, NearWallChoice, ParticleEvent,
 };
 use crate::post::records::{FateRecord, EVENTS_HEADER};
 use crate::post::sample::SampleInfo;
@@ -41,6 +42,36 @@ pub struct WorkReport {
     pub wall_refine: usize,
     /// The wall correction of the drag, and why.
     pub near_wall: NearWallChoice,
+    /// The straining threshold of the walls the particles met ([`wall_percolation_diameter`]),
+    /// m; null when they do not percolate.
+    pub wall_percolation_diameter_m: Option<f64>,
+}
+
+/// The refinement of the particles' wall grid: the manifest's `particles.wall_refine`, else
+/// `native::dem::wall_refinement`'s rule for the smallest particle in `fluid`.
+pub fn wall_refine_of(fluid: &PoreMask, particles: &ParticlePlan) -> usize {
+    particles.wall_refine.unwrap_or_else(|| {
+        let (d_min, _) = particles.dem.diameter.range();
+        wall_refinement(fluid.voxel_size, 0.5 * d_min, volume(fluid.dims))
+    })
+}
+
+/// The particles' straining threshold along `axis`, m: the percolation diameter of the pore
+/// space their walls bound (`native::dem::wall_mask` of `fluid` at `refine`, with the same side
+/// walls), the largest sphere whose centre can cross from inlet to outlet where it fits. `None`
+/// when that pore space does not percolate. `plan` and the run report this value, and
+/// d/d_perc is taken against it.
+pub fn wall_percolation_diameter(
+    fluid: &PoreMask,
+    axis: Axis,
+    refine: usize,
+) -> Result<Option<f64>> {
+    let walls = wall_mask(fluid, refine).context("particles: pore walls")?;
+    let sq = pore_squared_distance(&walls, Outside::Open)
+        .context("particles: distance map of the walls' pore space")?;
+    Ok(percolation_diameter_from(&walls, &sq, axis)
+        .context("particles: percolation diameter of the walls' pore space")?
+        .map(|p| p.diameter_m))
 }
 
 /// The wall correction of the drag for particles in the percolating pore space `fluid` along
@@ -148,12 +179,10 @@ pub fn run_particles(
         duration,
         flow_update: particles.flow_update,
         pore_volume_time,
-        wall_refine: particles.wall_refine.unwrap_or_else(|| {
-            let (d_min, _) = particles.dem.diameter.range();
-            wall_refinement(fluid.voxel_size, 0.5 * d_min, volume(fluid.dims))
-        }),
+        wall_refine: wall_refine_of(fluid, particles),
     };
     let near_wall = near_wall_choice(fluid, axis, particles)?;
+    let wall_percolation_diameter_m = wall_percolation_diameter(fluid, axis, schedule.wall_refine)?;
     let mut dem = particles.dem.clone();
     dem.faxen = near_wall.faxen;
     let mut native: Option<NativeParticles> = None;
@@ -267,6 +296,7 @@ pub fn run_particles(
         particle_steps_per_s_per_thread: run.particle_work.steps_per_s_per_thread(),
         wall_refine: schedule.wall_refine,
         near_wall,
+        wall_percolation_diameter_m,
     };
     Ok(ParticleOutcome {
         clean_flow,

@@ -17,7 +17,11 @@ pub struct ScenePlan {
     pub connected_porosity: f64,
     /// Mean local thickness of the pore space (pore length scale ℓ), m.
     pub mean_pore_diameter_m: f64,
+    /// Percolation diameter of the image's voxels along the flow axis, m.
     pub percolation_diameter_m: f64,
+    /// Particle scenes: the walls the DEM gives the particles and their straining threshold.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub particle_walls: Option<ParticleWalls>,
     /// Interstitial velocity u/φ of the injection, m/s.
     /// Interstitial velocity u/φ of the injection, m/s (particle scenes).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -27,6 +31,16 @@ pub struct ScenePlan {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub numbers: Option<SceneNumbers>,
     pub choices: Vec<Choice>,
+}
+
+/// The particles' walls (`native::dem::walls`) as `plan` sees them.
+#[derive(Debug, Serialize)]
+pub struct ParticleWalls {
+    /// Wall grid refinement (particles.wall_refine, or the rule for the smallest particle).
+    pub refine: usize,
+    /// Percolation diameter of the pore space the walls bound, m: the straining threshold
+    /// d/d_perc is taken against.
+    pub percolation_diameter_m: f64,
 }
 
 /// The flow grid's resolution of the narrowest throat along one axis.
@@ -90,6 +104,7 @@ pub fn scene_plan(plan: &Plan) -> Result<ScenePlan> {
                 .percolation_diameter_m
                 .get(axis)
                 .context("percolation diameter along the flow axis")?,
+            particle_walls: None,
             pore_velocity_m_s: None,
             throat_resolution: throats,
             numbers: None,
@@ -97,10 +112,20 @@ pub fn scene_plan(plan: &Plan) -> Result<ScenePlan> {
         });
     };
 
-    let percolation = summary
+    let image_percolation = summary
         .percolation_diameter_m
         .get(axis)
         .context("percolation diameter along the flow axis")?;
+    // The straining threshold is the one of the walls the particles will meet.
+    let wall_refine = super::particle_stage::wall_refine_of(&space.fluid, particles);
+    let percolation =
+        super::particle_stage::wall_percolation_diameter(&space.fluid, axis, wall_refine)?
+            .with_context(|| {
+                format!(
+                    "{}: the particles' walls (smoothed, {wall_refine}x finer) do not percolate along {axis}",
+                    plan.source.display()
+                )
+            })?;
     let pore_velocity = particles.darcy_velocity / summary.connected_porosity;
     let inputs = SceneInputs {
         voxel_size: loaded.mask.voxel_size,
@@ -122,7 +147,11 @@ pub fn scene_plan(plan: &Plan) -> Result<ScenePlan> {
         porosity: summary.porosity,
         connected_porosity: summary.connected_porosity,
         mean_pore_diameter_m: psd.mean_diameter_m,
-        percolation_diameter_m: percolation,
+        percolation_diameter_m: image_percolation,
+        particle_walls: Some(ParticleWalls {
+            refine: wall_refine,
+            percolation_diameter_m: percolation,
+        }),
         pore_velocity_m_s: Some(pore_velocity),
         throat_resolution: throats,
         choices,
@@ -144,6 +173,14 @@ pub fn render(p: &ScenePlan) -> String {
         s.push_str(&format!(", pore velocity {v:.4e} m/s"));
     }
     s.push('\n');
+    if let Some(w) = &p.particle_walls {
+        s.push_str(&format!(
+            "  particles' walls: {} ({}x finer than the image); their percolation diameter {:.2} um is the straining threshold d/d_perc uses\n",
+            if w.refine > 1 { "smoothed pore space" } else { "the image's voxels" },
+            w.refine,
+            w.percolation_diameter_m * 1e6
+        ));
+    }
     for t in &p.throat_resolution {
         match (t.percolation_diameter_m, t.throat_cells) {
             (Some(d), Some(n)) => s.push_str(&format!(

@@ -61,7 +61,7 @@ pub use rolling::{steady_glide, Glide};
 pub use scene::{scene_numbers, Choice, SceneInputs, SceneNumbers};
 pub use state::{EventKind, Mechanism, ParticleEvent, ParticleSet, ParticleState, Spring, WALL};
 pub use step::{Dem, StepStats};
-pub use walls::{wall_refinement, WallField};
+pub use walls::{wall_mask, wall_refinement, WallField};
 
 /// Fluid velocity field the particles move in (the flow solver's result, or an analytic field).
 pub trait FluidVelocity: Sync {

@@ -43,6 +43,24 @@ pub fn wall_refinement(voxel_size: f64, a_min: f64, voxels: usize) -> usize {
         .unwrap_or(1)
 }
 
+/// The pore space the particles' walls are the surface of, on the grid `refine` times finer:
+/// the smoothed refinement of `mask` (module doc), or `mask` itself for `refine` ≤ 1. Its
+/// percolation diameter (`image::percolation`, same side walls) is the particles' straining
+/// threshold: a sphere whose centre stays where φ ≥ a passes exactly when the voxel centres
+/// where it fits connect inlet and outlet.
+pub fn wall_mask(mask: &PoreMask, refine: usize) -> Result<PoreMask, DemError> {
+    if refine <= 1 {
+        return Ok(mask.clone());
+    }
+    let fine = smoothed_refinement(mask, refine, WALL_SMOOTHING_VOXELS);
+    if !fine.pore.iter().any(|&p| p) {
+        return Err(DemError::BadMask(format!(
+            "no pore is left after smoothing the walls (sigma {WALL_SMOOTHING_VOXELS} voxel)"
+        )));
+    }
+    Ok(fine)
+}
+
 /// Signed distance field of the solid phase on the voxel grid of a pore mask.
 #[derive(Clone, Debug)]
 pub struct WallField {
@@ -78,12 +96,7 @@ impl WallField {
         if refine <= 1 {
             return Self::from_mask_closed(mask, open_axis);
         }
-        let fine = smoothed_refinement(mask, refine, WALL_SMOOTHING_VOXELS);
-        if !fine.pore.iter().any(|&p| p) {
-            return Err(DemError::BadMask(format!(
-                "no pore is left after smoothing the walls (sigma {WALL_SMOOTHING_VOXELS} voxel)"
-            )));
-        }
+        let fine = wall_mask(mask, refine)?;
         let mut closed = [true; 3];
         closed[open_axis.index()] = false;
         Self::build(&fine, closed)

@@ -102,24 +102,33 @@ pub struct PoreSpaceSummary {
     pub percolation_diameter_voxels: PerAxis<Option<f64>>,
 }
 
-impl PoreSpace {
-    /// Analyses `mask` for flow along `axis`. Errors: an inconsistent mask, no pore voxels, or a
-    /// pore space that does not percolate along `axis`.
-    pub fn analyse(mask: &PoreMask, axis: Axis) -> Result<PoreSpace, PoreSpaceError> {
+/// What every flow axis of a sample shares: one labelling of the pore components (kept, run
+/// length encoded), the porosity split along every axis, and the percolation diameters along
+/// every axis from one distance transform. A run along all three axes analyses once and takes
+/// each axis's percolating cluster from it ([`PoreAnalysis::fluid`]) instead of labelling and
+/// transforming three times.
+pub struct PoreAnalysis {
+    dims: Dims,
+    voxel_size: f64,
+    labels: RunLabels,
+    stats: PerAxis<PorosityStats>,
+    percolation: PerAxis<Option<PercolationDiameter>>,
+}
+
+impl PoreAnalysis {
+    /// Labels and transforms `mask`. Errors: an inconsistent mask, or no pore voxels.
+    pub fn new(mask: &PoreMask) -> Result<PoreAnalysis, PoreSpaceError> {
+        Self::with_distance(mask).map(|(a, _)| a)
+    }
+
+    /// As [`PoreAnalysis::new`], also returning the open-boundary squared distance field.
+    fn with_distance(mask: &PoreMask) -> Result<(PoreAnalysis, Vec<f32>), PoreSpaceError> {
         let labels = RunLabels::new(mask)?;
-        let comps = labels.components();
-        if comps.is_empty() {
+        if labels.components().is_empty() {
             return Err(PoreSpaceError::NoPore);
         }
         let stats = PerAxis::from_fn(|a| labels.stats(a));
-        if stats.get(axis).connected_porosity == 0.0 {
-            return Err(not_percolating(&labels, &stats, axis));
-        }
-        let fluid = PoreMask::new(mask.dims, mask.voxel_size, labels.select(|c| c.spans(axis)));
-        let component_count = comps.len();
-        drop(labels);
-
-        let mut sq = pore_squared_distance(mask, Outside::Open)?;
+        let sq = pore_squared_distance(mask, Outside::Open)?;
         let mut percolation = PerAxis::from_fn(|_| None);
         for a in Axis::ALL {
             if stats.get(a).connected_porosity > 0.0 {
@@ -131,6 +140,51 @@ impl PoreSpace {
                 }
             }
         }
+        let analysis = PoreAnalysis {
+            dims: mask.dims,
+            voxel_size: mask.voxel_size,
+            labels,
+            stats,
+            percolation,
+        };
+        Ok((analysis, sq))
+    }
+
+    /// The pore voxels connected to both the inlet and the outlet face of `axis`, or why there
+    /// are none.
+    pub fn fluid(&self, axis: Axis) -> Result<PoreMask, PoreSpaceError> {
+        if self.stats.get(axis).connected_porosity == 0.0 {
+            return Err(not_percolating(&self.labels, &self.stats, axis));
+        }
+        Ok(PoreMask::new(
+            self.dims,
+            self.voxel_size,
+            self.labels.select(|c| c.spans(axis)),
+        ))
+    }
+
+    /// The summary for flow along `axis` (the same as [`PoreSpace::summary`]).
+    pub fn summary(&self, axis: Axis) -> PoreSpaceSummary {
+        summary_of(
+            self.dims,
+            self.voxel_size,
+            axis,
+            &self.stats,
+            &self.percolation,
+        )
+    }
+}
+
+impl PoreSpace {
+    /// Analyses `mask` for flow along `axis`. Errors: an inconsistent mask, no pore voxels, or a
+    /// pore space that does not percolate along `axis`.
+    pub fn analyse(mask: &PoreMask, axis: Axis) -> Result<PoreSpace, PoreSpaceError> {
+        let (analysis, mut sq) = PoreAnalysis::with_distance(mask)?;
+        let fluid = analysis.fluid(axis)?;
+        let component_count = analysis.labels.components().len();
+        let PoreAnalysis {
+            stats, percolation, ..
+        } = analysis;
         // Open-boundary squared distance -> distance with the side walls of the flow axis.
         let dims = mask.dims;
         let ai = axis.index();
@@ -167,19 +221,35 @@ impl PoreSpace {
 
     /// The serialisable summary.
     pub fn summary(&self) -> PoreSpaceSummary {
-        let s = self.stats.get(self.flow_axis);
-        PoreSpaceSummary {
-            dims: self.dims,
-            voxel_size_m: self.voxel_size,
-            flow_axis: self.flow_axis,
-            porosity: s.porosity,
-            connected_porosity: s.connected_porosity,
-            isolated_porosity: s.isolated_porosity,
-            dead_end_porosity: s.dead_end_porosity,
-            percolating: self.stats.map(|s| s.connected_porosity > 0.0),
-            percolation_diameter_m: self.percolation.map(|p| p.map(|p| p.diameter_m)),
-            percolation_diameter_voxels: self.percolation.map(|p| p.map(|p| p.diameter_voxels)),
-        }
+        summary_of(
+            self.dims,
+            self.voxel_size,
+            self.flow_axis,
+            &self.stats,
+            &self.percolation,
+        )
+    }
+}
+
+fn summary_of(
+    dims: Dims,
+    voxel_size: f64,
+    axis: Axis,
+    stats: &PerAxis<PorosityStats>,
+    percolation: &PerAxis<Option<PercolationDiameter>>,
+) -> PoreSpaceSummary {
+    let s = stats.get(axis);
+    PoreSpaceSummary {
+        dims,
+        voxel_size_m: voxel_size,
+        flow_axis: axis,
+        porosity: s.porosity,
+        connected_porosity: s.connected_porosity,
+        isolated_porosity: s.isolated_porosity,
+        dead_end_porosity: s.dead_end_porosity,
+        percolating: stats.map(|s| s.connected_porosity > 0.0),
+        percolation_diameter_m: percolation.map(|p| p.map(|p| p.diameter_m)),
+        percolation_diameter_voxels: percolation.map(|p| p.map(|p| p.diameter_voxels)),
     }
 }
 

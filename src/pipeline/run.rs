@@ -10,7 +10,7 @@ use super::particle_stage::run_particles;
 use super::plan::{OutputPlan, Plan};
 use super::post_stage::post_outputs;
 use super::provenance::{hash_file, host_name, Provenance};
-use crate::image::pore_space::{PerAxis, PoreSpace};
+use crate::image::pore_space::{PerAxis, PoreAnalysis};
 use crate::image::voxel::PoreMask;
 use crate::post::vtk_polydata::{to_vtp_bytes, voxel_surface, voxel_surface_faces};
 use crate::progress::Stage;
@@ -109,22 +109,37 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
     let mut flows: Vec<(Permeability, FlowSummary)> = Vec::new();
     let mut work = None;
     let mut first_space: Option<(f64, f64, PerAxis<Option<f64>>)> = None;
-    for &axis in &plan.flow.axes {
+    // One labelling and one distance transform for every axis; only the percolating cluster
+    // goes on to the solve (the distance map, 4 bytes a voxel, 256 MB of the 2.9 GB the Berea
+    // 400³ solve once held with it, is freed inside), and the labels are let go before the
+    // last axis's solve.
+    let stage = Stage::start("pore space");
+    let mut analysis = Some(
+        PoreAnalysis::new(&mask).with_context(|| format!("{}: image", plan.source.display()))?,
+    );
+    timings.pore_space += stage.finish();
+    let axes_total = plan.flow.axes.len();
+    for (index, &axis) in plan.flow.axes.iter().enumerate() {
+        let Some(shared) = analysis.as_ref() else {
+            break;
+        };
         let stage = Stage::start(&format!("pore space along {axis}"));
-        let space = PoreSpace::analyse(&mask, axis)
+        let fluid = shared
+            .fluid(axis)
             .with_context(|| format!("{}: flow.axis", plan.source.display()))?;
+        let summary = shared.summary(axis);
+        if index + 1 == axes_total {
+            analysis = None;
+        }
         timings.pore_space += stage.finish();
         if first_space.is_none() {
-            let s = space.summary();
-            first_space = Some((s.porosity, s.connected_porosity, s.percolation_diameter_m));
+            first_space = Some((
+                summary.porosity,
+                summary.connected_porosity,
+                summary.percolation_diameter_m,
+            ));
         }
-        // Only the percolating cluster goes on: the distance map (4 bytes a voxel, 256 MB of
-        // the 2.9 GB the Berea 400³ solve held with it) is freed before the solve.
-        let dperc = *space.summary().percolation_diameter_m.get(axis);
-        let PoreSpace {
-            fluid, distance, ..
-        } = space;
-        drop(distance);
+        let dperc = *summary.percolation_diameter_m.get(axis);
         let t = Instant::now();
         let field = match &plan.particles {
             None => {

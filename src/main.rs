@@ -26,6 +26,9 @@ enum Command {
     Compare(cli::compare::Args),
     /// Run the variants of --set sweeps here, one folder each, and print their summary.
     Sweep(cli::sweep::Args),
+    /// Whether T = λ(σ) u c: a grid of concentrations × Darcy velocities, λ of each, the fit of
+    /// T against u c, plots, tables and a verdict.
+    Constitutive(cli::constitutive::Args),
     /// Error against the finest level and wall time of a numerical setting's levels.
     Convergence(cli::convergence::Args),
     /// Write self-contained case folders and SLURM jobs (one per variant of a --set sweep).
@@ -59,6 +62,7 @@ fn main() -> ExitCode {
         Command::Compare(a) => cli::compare::run(a),
         Command::Sweep(a) => cli::sweep::run(a),
         Command::Convergence(a) => cli::convergence::run(a),
+        Command::Constitutive(a) => cli::constitutive::run(a),
         Command::Export(a) => cli::export::run(a),
         Command::Collect(a) => cli::collect::run(a),
         Command::Plan(a) => cli::plan::run(a),

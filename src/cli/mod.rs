@@ -3,6 +3,7 @@
 pub mod check;
 pub mod collect;
 pub mod compare;
+pub mod constitutive;
 pub mod convergence;
 pub mod doctor;
 pub mod export;

@@ -2,6 +2,7 @@
 
 pub mod checkpoint;
 pub mod compare;
+pub mod constitutive;
 pub mod convergence;
 pub mod export;
 pub mod flow_stage;

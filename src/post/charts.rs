@@ -32,7 +32,7 @@ fn chart(
 }
 
 /// A logarithmic axis only pays when the positive values span more than `decades`.
-fn spans_decades(values: impl Iterator<Item = f64>, decades: f64) -> bool {
+pub(crate) fn spans_decades(values: impl Iterator<Item = f64>, decades: f64) -> bool {
     let (lo, hi) = values
         .filter(|v| *v > 0.0 && v.is_finite())
         .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {

@@ -6,7 +6,7 @@
 use serde::Serialize;
 
 /// 1.96: the two-sided 95 % normal quantile.
-const Z95: f64 = 1.959963984540054;
+pub const Z95: f64 = 1.959963984540054;
 
 /// An estimate with a 95 % interval, 1/m.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]

@@ -5,6 +5,8 @@ pub mod analysis;
 pub mod charts;
 pub mod compare;
 pub mod compare_series;
+pub mod constitutive;
+pub mod constitutive_report;
 pub mod convergence;
 pub mod dbf_analytic;
 pub mod dbf_solver;

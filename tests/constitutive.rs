@@ -151,16 +151,21 @@ fn a_two_by_two_grid_runs_balances_and_is_judged() {
         assert!(!name.ends_with(".tmp"), "{name}");
     }
 
-    // The same folders analysed again give the same study (the wall times aside).
-    let mut again_args = args.to_vec();
-    again_args.push("--no-run");
-    let o = poretrap(d, &again_args);
+    // The same folders analysed again give the same study.
+    let o = poretrap(
+        d,
+        &[
+            "constitutive",
+            "--no-run",
+            "--windows",
+            "2",
+            "--out",
+            "study",
+        ],
+    );
     assert!(o.ok(), "{}", o.log());
     let again = json(&study.join("constitutive.json"));
-    let strip = |mut v: serde_json::Value| {
-        for r in v["runs"].as_array_mut().unwrap() {
-            r["wall_time_s"] = serde_json::Value::Null;
-        }
+    let checked = |v: serde_json::Value| {
         for k in [
             "runs",
             "fit",
@@ -172,7 +177,7 @@ fn a_two_by_two_grid_runs_balances_and_is_judged() {
         }
         v
     };
-    assert_eq!(strip(again), strip(c));
+    assert_eq!(checked(again), checked(c));
 }
 
 #[test]

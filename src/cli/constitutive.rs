@@ -11,15 +11,16 @@ use std::process::ExitCode;
 pub struct Args {
     /// The manifest (YAML): one rock and one particle size (in the straining / bridging regime,
     /// `poretrap plan` gives d/d_perc); its concentration and Darcy velocity are replaced by
-    /// the grid's.
-    manifest: PathBuf,
+    /// the grid's. Not needed with --no-run.
+    #[arg(required_unless_present = "no_run")]
+    manifest: Option<PathBuf>,
     /// Injected volume concentrations, comma-separated, as in a manifest: 0.005,0.01 or
     /// "0.5 %,1 %" (at least two).
-    #[arg(long, value_name = "C1,C2,...")]
-    concentrations: String,
+    #[arg(long, value_name = "C1,C2,...", required_unless_present = "no_run")]
+    concentrations: Option<String>,
     /// Darcy velocities, comma-separated, with units: "0.25 mm/s,0.5 mm/s" (at least two).
-    #[arg(long, value_name = "U1,U2,...")]
-    velocities: String,
+    #[arg(long, value_name = "U1,U2,...", required_unless_present = "no_run")]
+    velocities: Option<String>,
     /// Other manifest values fixed for every run (`--set coupling.pore_volumes=3`); one value
     /// each.
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -32,7 +33,8 @@ pub struct Args {
     #[arg(long, default_value = "constitutive")]
     out: PathBuf,
     /// Analyse the variant folders already in --out instead of running the grid (after a
-    /// change of --windows, or of the analysis).
+    /// change of --windows, or of the analysis); the manifest and the grid options are then
+    /// not used.
     #[arg(long)]
     no_run: bool,
 }
@@ -69,22 +71,6 @@ pub fn grid_values(
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let concentrations = grid_values(
-        "--concentrations",
-        &args.concentrations,
-        Kind::Dimensionless,
-        |c| c > 0.0 && c < 1.0,
-        "volume fractions above 0 and below 1 (such as 0.005 or '0.5 %')",
-        "0.005,0.01,0.02,0.04",
-    )?;
-    let velocities = grid_values(
-        "--velocities",
-        &args.velocities,
-        Kind::Velocity,
-        |u| u > 0.0,
-        "positive Darcy velocities (such as '0.5 mm/s')",
-        "'0.25 mm/s,0.5 mm/s,1 mm/s'",
-    )?;
     let windows = args.windows as usize;
     if args.no_run {
         let (report, text) = reanalyse(&args.out, windows)?;
@@ -95,6 +81,28 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             ExitCode::FAILURE
         });
     }
+    // clap requires these without --no-run.
+    let (Some(manifest), Some(concentrations), Some(velocities)) =
+        (&args.manifest, &args.concentrations, &args.velocities)
+    else {
+        bail!("constitutive: give the manifest, --concentrations and --velocities (or --no-run)");
+    };
+    let concentrations = grid_values(
+        "--concentrations",
+        concentrations,
+        Kind::Dimensionless,
+        |c| c > 0.0 && c < 1.0,
+        "volume fractions above 0 and below 1 (such as 0.005 or '0.5 %')",
+        "0.005,0.01,0.02,0.04",
+    )?;
+    let velocities = grid_values(
+        "--velocities",
+        velocities,
+        Kind::Velocity,
+        |u| u > 0.0,
+        "positive Darcy velocities (such as '0.5 mm/s')",
+        "'0.25 mm/s,0.5 mm/s,1 mm/s'",
+    )?;
     let mut sets = super::sweep::parse_sets(&args.sets)?;
     for (key, values) in &sets {
         if key == CONCENTRATION_KEY {
@@ -110,16 +118,16 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             );
         }
     }
-    let loaded = poretrap::manifest::from_path(&args.manifest)?;
+    let loaded = poretrap::manifest::from_path(manifest)?;
     if loaded.plan.particles.is_none() {
         bail!(
             "{}: no particles section: the constitutive study injects particles (give particles.diameter and particles.concentration)",
-            args.manifest.display()
+            manifest.display()
         );
     }
     sets.push((CONCENTRATION_KEY.to_string(), concentrations));
     sets.push((VELOCITY_KEY.to_string(), velocities));
-    let variants = poretrap::manifest::overrides::variants(&loaded, &args.manifest, &sets)?;
+    let variants = poretrap::manifest::overrides::variants(&loaded, manifest, &sets)?;
     let command: Vec<String> = std::env::args().collect();
     let (report, text) = run_study(
         &variants,

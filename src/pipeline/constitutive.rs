@@ -25,7 +25,6 @@ pub struct CellRun {
     pub velocity_text: String,
     /// results.json, or the error that stopped the run.
     pub outcome: Result<Value, String>,
-    pub wall_time_s: Option<f64>,
 }
 
 /// constitutive.json.
@@ -65,7 +64,6 @@ pub fn run_study(
             velocity_text: value(&r.values, VELOCITY_KEY),
             folder: r.folder,
             outcome: r.outcome,
-            wall_time_s: Some(r.wall_time_s),
         })
         .collect();
     analyse(&cells, out, windows)
@@ -113,7 +111,6 @@ pub fn reanalyse(out: &Path, windows: usize) -> Result<(ConstitutiveReport, Stri
             velocity_text: find(VELOCITY_KEY)?,
             folder,
             outcome,
-            wall_time_s: None,
         });
     }
     analyse(&cells, out, windows)
@@ -150,8 +147,9 @@ fn analyse(cells: &[CellRun], out: &Path, windows: usize) -> Result<(Constitutiv
                     &c.concentration_text,
                     &c.velocity_text,
                 );
-                r.mechanisms = c.outcome.as_ref().ok().and_then(mechanisms);
-                r.wall_time_s = c.wall_time_s;
+                let results = c.outcome.as_ref().ok();
+                r.mechanisms = results.and_then(mechanisms);
+                r.wall_time_s = results.and_then(|v| v["timings_s"]["total"].as_f64());
                 runs.push(r);
             }
         }

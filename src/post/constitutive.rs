@@ -83,7 +83,7 @@ pub struct RunEntrapment {
     /// Retained by straining, bridging, deposition (from the run's results.json; set by the
     /// caller, which reads it).
     pub mechanisms: Option<[u64; 3]>,
-    /// Wall time of the run, s (set by the caller).
+    /// Wall time of the run, s (results.json → timings_s.total; set by the caller).
     pub wall_time_s: Option<f64>,
 }
 

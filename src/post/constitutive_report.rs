@@ -380,7 +380,8 @@ scatter beyond counting noise.\n\n";
         })
         .collect();
     out += &aligned_table(&header, &rows);
-    out += "\nTables: constitutive.csv (one row per run), windows.csv (one per window).\n";
+    out += "\nTables: constitutive.csv (one row per run), windows.csv (one per window). On \
+logarithmic axes the plot leaves out the windows without a capture (T = 0); the fits include them.\n";
     for p in plots {
         let _ = writeln!(out, "\n![{p}](plots/{p}.svg)");
     }

@@ -135,11 +135,13 @@ fn a_two_by_two_grid_runs_balances_and_is_judged() {
     }
     let sentence = c["verdict"]["sentence"].as_str().unwrap();
     assert!(
-        sentence.starts_with("T = λ(σ) u c holds on this grid")
-            || sentence.starts_with("T = λ(σ) u c does not hold on this grid")
-            || sentence.starts_with("Whether T = λ(σ) u c holds cannot be judged"),
+        sentence.starts_with("On the clean bed (the first window of each run), mean σ up to ")
+            && sentence.contains(" Over whole runs (every window), mean σ up to "),
         "{sentence}"
     );
+    let holds = c["verdict"]["holds"].as_str().unwrap();
+    assert!(["yes", "no", "undecided"].contains(&holds), "{holds}");
+    assert_eq!(c["verdict"]["holds"], c["clean_bed"]["verdict"]["holds"]);
     let md = std::fs::read_to_string(study.join("constitutive.md")).unwrap();
     assert!(md.contains(sentence), "{md}");
     assert!(o.stdout.contains(sentence), "{}", o.stdout);
@@ -166,13 +168,7 @@ fn a_two_by_two_grid_runs_balances_and_is_judged() {
     assert!(o.ok(), "{}", o.log());
     let again = json(&study.join("constitutive.json"));
     let checked = |v: serde_json::Value| {
-        for k in [
-            "runs",
-            "fit",
-            "verdict",
-            "lambda_against_concentration",
-            "lambda_against_velocity",
-        ] {
+        for k in ["runs", "clean_bed", "whole_runs", "verdict"] {
             assert!(v.get(k).is_some(), "{k}");
         }
         v

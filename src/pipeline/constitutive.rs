@@ -7,8 +7,9 @@
 use super::output::{write_atomic, write_json, write_plot};
 use super::post_stage::read_records;
 use super::sweep::{run_sweep, LoadPlan};
-use crate::post::constitutive::{run_entrapment, study, ConstitutiveStudy, RunEntrapment};
+use crate::post::constitutive::{run_entrapment, RunEntrapment};
 use crate::post::constitutive_report::{lambda_chart, markdown, rate_chart, runs_csv, windows_csv};
+use crate::post::constitutive_verdict::{study, ConstitutiveStudy};
 use anyhow::{Context, Result};
 use serde::Serialize;
 use serde_json::Value;

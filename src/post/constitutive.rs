@@ -15,8 +15,11 @@
 //! Across runs: T against ⟨u c⟩ by weighted least squares (IRLS) with the counting variance of
 //! each window, Var T = s E[T] (s = v̄/(V_b Δt), T per capture: a Poisson count), widened by
 //! the quasi-Poisson over-dispersion ĉ = X²/dof with Student's t (`overdispersion::widen`); and
-//! ln λ of each run against ln c and ln u, weighted by the Poisson variance of ln λ, widened the
-//! same way. A log-log slope of 0 means λ does not depend on that variable.
+//! λ of the runs against c and u as power laws λ ∝ x^p, a Poisson regression of their captures
+//! over their distances, widened the same way. A log-log slope p of 0 means λ does not depend
+//! on that variable. Since the law allows λ to change with σ, and runs at a higher c reach a
+//! higher σ in the same pore volumes, `constitutive_verdict` judges the grid twice: on the
+//! clean bed (each run's first window) and over whole runs.
 
 use super::fit::weighted_line;
 use super::found::Found;
@@ -174,17 +177,14 @@ pub fn run_entrapment(
         match entrapment_windows(sample, events, intervals, windows) {
             Err(why) => (Vec::new(), Found::missing(why.clone()), Found::missing(why)),
             Ok(ws) => {
-                let captures: u64 = ws.iter().map(|w| w.captures).sum();
-                let per = |w: &EntrapmentWindow| 1.0 / w.rate_per_capture;
-                let least: f64 = ws.iter().map(|w| w.flux_least_m_s * per(w)).sum();
-                let most: f64 = ws.iter().map(|w| w.flux_most_m_s * per(w)).sum();
                 let time: f64 = ws.iter().map(|w| w.t_to_s - w.t_from_s).sum();
                 let mean_flux: f64 = ws
                     .iter()
                     .map(|w| w.flux_m_s * (w.t_to_s - w.t_from_s))
                     .sum::<f64>()
                     / time;
-                let lambda = Found::from_option(lambda_per_distance(captures, least, most), || {
+                let (pooled, _, _) = pooled_lambda(&ws.iter().collect::<Vec<_>>());
+                let lambda = Found::from_option(pooled, || {
                     "the particles travelled no distance in the windows".into()
                 });
                 (ws, lambda, Found::Value(mean_flux / nominal))
@@ -389,50 +389,97 @@ pub fn fit_proportionality(points: &[RatePoint]) -> Option<ProportionalityFit> {
     })
 }
 
-/// ln λ = a + p ln x over the runs.
+/// λ ∝ x^p over the runs, fitted to their counts.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct LogSlope {
     /// The exponent p of λ ∝ x^p (0: λ independent of x).
     pub exponent: Parameter,
     pub dispersion: Dispersion,
-    /// Runs fitted (those with at least one capture).
+    /// Runs fitted (those whose particles travelled a distance).
     pub runs: usize,
 }
 
-/// The log-log slope of the runs' λ against `x` (c or u, any positive unit). Each ln λ weighs by
-/// its counting variance, ((ln high − ln low)/(2·1.96))² from the run's interval; runs without a
-/// capture (no finite ln λ) are left out. `Err` with the reason when fewer than two runs or
-/// fewer than two distinct x remain.
-pub fn log_slope(x: &[f64], lambda: &[Option<Estimate>]) -> Result<LogSlope, String> {
+/// The log-log slope of λ against `x` (c or u, any positive unit): the Poisson regression
+/// k_i ~ Poisson(D_i e^(a + p ln x_i)) of each run's `captures` k_i over its axial `distance`
+/// D_i (m), by Newton's method on the log-likelihood, so that runs without a capture count too
+/// (McCullagh & Nelder, Generalized Linear Models, 2nd ed. 1989, §6.2); the standard error of p
+/// from the Fisher information, widened by the Pearson dispersion (`overdispersion::widen`).
+/// `Err` with the reason for fewer than two distinct x, no capture, or no finite maximum (all
+/// captures at one end of x).
+pub fn log_slope(x: &[f64], captures: &[f64], distance: &[f64]) -> Result<LogSlope, String> {
     let pts: Vec<(f64, f64, f64)> = x
         .iter()
-        .zip(lambda)
-        .filter_map(|(&x, l)| {
-            let l = l.as_ref()?;
-            (x > 0.0 && l.value > 0.0 && l.low > 0.0 && l.high > l.low).then(|| {
-                let se = (l.high.ln() - l.low.ln()) / (2.0 * Z95);
-                (x.ln(), l.value.ln(), 1.0 / (se * se))
-            })
-        })
+        .zip(captures)
+        .zip(distance)
+        .filter(|((&x, _), &d)| x > 0.0 && d > 0.0)
+        .map(|((&x, &k), &d)| (x.ln(), k, d))
         .collect();
-    let lx: Vec<f64> = pts.iter().map(|p| p.0).collect();
-    let ly: Vec<f64> = pts.iter().map(|p| p.1).collect();
-    let w: Vec<f64> = pts.iter().map(|p| p.2).collect();
-    let distinct = {
-        let mut v = lx.clone();
-        v.sort_by(f64::total_cmp);
-        v.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
-        v.len()
-    };
-    if pts.len() < 2 || distinct < 2 {
+    let mut zs: Vec<f64> = pts.iter().map(|p| p.0).collect();
+    zs.sort_by(f64::total_cmp);
+    zs.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+    let total: f64 = pts.iter().map(|p| p.1).sum();
+    if pts.len() < 2 || zs.len() < 2 {
         return Err(format!(
-            "{} runs with a capture at {distinct} distinct values: a slope needs two values with captures",
-            pts.len()
+            "{} runs at {} distinct values: a slope needs two values",
+            pts.len(),
+            zs.len()
         ));
     }
-    let line = weighted_line(&lx, &ly, &w).ok_or("no spread to fit a slope")?;
-    let (exponent, dispersion) =
-        parameter(line.slope, line.var_slope.sqrt(), line.chi2, pts.len(), 2);
+    if total <= 0.0 {
+        return Err(format!("no capture in {} runs: no λ to fit", pts.len()));
+    }
+    // Centre ln x so that a and p are nearly uncorrelated.
+    let zm = pts.iter().map(|p| p.0).sum::<f64>() / pts.len() as f64;
+    let dsum: f64 = pts.iter().map(|p| p.2).sum();
+    let (mut a, mut p) = ((total / dsum).ln(), 0.0);
+    let info = |a: f64, p: f64| {
+        let (mut s0, mut s1, mut i00, mut i01, mut i11) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for &(z, k, d) in &pts {
+            let z = z - zm;
+            let mu = d * (a + p * z).exp();
+            s0 += k - mu;
+            s1 += z * (k - mu);
+            i00 += mu;
+            i01 += mu * z;
+            i11 += mu * z * z;
+        }
+        (s0, s1, i00, i01, i11)
+    };
+    let mut converged = false;
+    for _ in 0..200 {
+        let (s0, s1, i00, i01, i11) = info(a, p);
+        let det = i00 * i11 - i01 * i01;
+        if !(det.is_finite() && det > 0.0) {
+            break;
+        }
+        let (da, dp) = ((i11 * s0 - i01 * s1) / det, (i00 * s1 - i01 * s0) / det);
+        // Damped: a step of more than a factor e in λ at once is halved.
+        let scale = 1.0f64.min(1.0 / dp.abs().max(da.abs()).max(1e-300));
+        (a, p) = (a + scale * da, p + scale * dp);
+        if !p.is_finite() || p.abs() > 100.0 {
+            break;
+        }
+        if scale == 1.0 && da.abs() < 1e-13 && dp.abs() < 1e-13 {
+            converged = true;
+            break;
+        }
+    }
+    if !converged {
+        return Err(
+            "the Poisson fit has no finite maximum (the captures sit at one end of the values)"
+                .into(),
+        );
+    }
+    let (_, _, i00, i01, i11) = info(a, p);
+    let var_p = i00 / (i00 * i11 - i01 * i01);
+    let chi2: f64 = pts
+        .iter()
+        .map(|&(z, k, d)| {
+            let mu = d * (a + p * (z - zm)).exp();
+            (k - mu).powi(2) / mu
+        })
+        .sum();
+    let (exponent, dispersion) = parameter(p, var_p.sqrt(), chi2, pts.len(), 2);
     Ok(LogSlope {
         exponent,
         dispersion,
@@ -440,222 +487,19 @@ pub fn log_slope(x: &[f64], lambda: &[Option<Estimate>]) -> Result<LogSlope, Str
     })
 }
 
-/// A cell whose λ differs from the pooled λ beyond the cell's own 95 % interval.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Deviation {
-    pub concentration_text: String,
-    pub velocity_text: String,
-    pub lambda: Estimate,
-}
-
-/// Cells (runs) whose counting interval excludes `pooled`.
-pub fn deviations(runs: &[RunEntrapment], pooled: f64) -> Vec<Deviation> {
-    runs.iter()
-        .filter_map(|r| {
-            let l = *r.lambda.value()?;
-            (pooled < l.low || pooled > l.high).then(|| Deviation {
-                concentration_text: r.concentration_text.clone(),
-                velocity_text: r.velocity_text.clone(),
-                lambda: l,
-            })
-        })
-        .collect()
-}
-
-/// Whether T = λ(σ) u c holds on the grid.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Holds {
-    /// Intercept and both log-log slopes consistent with 0.
-    Yes,
-    /// One of them excludes 0.
-    No,
-    /// A fit is missing.
-    Undecided,
-}
-
-/// The study's conclusion.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Verdict {
-    pub holds: Holds,
-    pub sentence: String,
-    pub deviations: Vec<Deviation>,
-}
-
-fn interval(p: &Parameter, unit: &str) -> String {
-    format!("{} ({} to {}){unit}", sig(p.value), sig(p.low), sig(p.high))
-}
-
-/// Three significant digits.
-fn sig(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() {
-        return format!("{v}");
-    }
-    let a = v.abs();
-    if (1e-2..1e5).contains(&a) {
-        let decimals = (2 - a.log10().floor() as i32).max(0) as usize;
-        format!("{v:.decimals$}")
-    } else {
-        format!("{v:.2e}")
-    }
-}
-
-/// The verdict from the fits (each `Err` with why it is missing).
-pub fn verdict(
-    fit: &Result<ProportionalityFit, String>,
-    with_c: &Result<LogSlope, String>,
-    with_u: &Result<LogSlope, String>,
-    runs: &[RunEntrapment],
-) -> Verdict {
-    let (fit, with_c, with_u) = match (fit, with_c, with_u) {
-        (Ok(f), Ok(c), Ok(u)) => (f, c, u),
-        _ => {
-            let why: Vec<String> = [
-                ("the fit of T against u c", fit.as_ref().err()),
-                ("λ against c", with_c.as_ref().err()),
-                ("λ against u", with_u.as_ref().err()),
-            ]
-            .iter()
-            .filter_map(|(name, e)| e.map(|e| format!("{name}: {e}")))
-            .collect();
-            return Verdict {
-                holds: Holds::Undecided,
-                sentence: format!(
-                    "Whether T = λ(σ) u c holds cannot be judged on this grid: {}.",
-                    why.join("; ")
-                ),
-                deviations: Vec::new(),
-            };
-        }
-    };
-    let mut broken = Vec::new();
-    if !fit.intercept.contains(0.0) {
-        broken.push(format!(
-            "the intercept of T against u c, {}, excludes 0",
-            interval(&fit.intercept, " 1/s")
-        ));
-    }
-    for (name, s) in [("c", with_c), ("u", with_u)] {
-        if !s.exponent.contains(0.0) {
-            let way = if s.exponent.value > 0.0 {
-                "grows"
-            } else {
-                "falls"
-            };
-            broken.push(format!(
-                "λ {way} with {name} (log-log slope {}, excluding 0)",
-                interval(&s.exponent, "")
-            ));
-        }
-    }
-    let deviations = deviations(runs, fit.lambda.value);
-    let judged = runs.iter().filter(|r| r.lambda.value().is_some()).count();
-    let cells = if deviations.is_empty() {
-        format!(
-            "No cell of the grid has a λ that differs from the pooled λ beyond its own 95 % interval ({judged} cells)."
-        )
-    } else {
-        let list: Vec<String> = deviations
-            .iter()
-            .map(|d| {
-                format!(
-                    "c = {}, u = {} (λ = {} ({} to {}) 1/m)",
-                    d.concentration_text,
-                    d.velocity_text,
-                    sig(d.lambda.value),
-                    sig(d.lambda.low),
-                    sig(d.lambda.high)
-                )
-            })
-            .collect();
-        format!(
-            "It breaks at {} of {judged} cells, whose λ excludes the pooled {} 1/m: {} (by chance alone about {:.1} of {judged} would at 95 %).",
-            deviations.len(),
-            sig(fit.lambda.value),
-            list.join("; "),
-            0.05 * judged as f64
-        )
-    };
-    let fits = format!(
-        "T against u c: slope {}, intercept {}; slope-only λ = {}; λ against c: log-log slope {}; against u: {}",
-        interval(&fit.slope, " 1/m"),
-        interval(&fit.intercept, " 1/s"),
-        interval(&fit.lambda, " 1/m"),
-        interval(&with_c.exponent, ""),
-        interval(&with_u.exponent, "")
-    );
-    let (holds, sentence) = if broken.is_empty() {
-        (
-            Holds::Yes,
-            format!(
-                "T = λ(σ) u c holds on this grid: the intercept is consistent with 0 and λ is independent of c and of u within the intervals ({fits}). {cells}"
-            ),
-        )
-    } else {
-        (
-            Holds::No,
-            format!(
-                "T = λ(σ) u c does not hold on this grid: {} ({fits}). {cells}",
-                broken.join("; ")
-            ),
-        )
-    };
-    Verdict {
-        holds,
-        sentence,
-        deviations,
-    }
-}
-
-/// The whole study: the runs, the fits and the verdict (constitutive.json).
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct ConstitutiveStudy {
-    pub runs: Vec<RunEntrapment>,
-    /// T against ⟨u c⟩ over every window of every run.
-    pub fit: Found<ProportionalityFit>,
-    /// ln λ against ln c and ln u over the runs.
-    pub lambda_against_concentration: Found<LogSlope>,
-    pub lambda_against_velocity: Found<LogSlope>,
-    pub verdict: Verdict,
-}
-
-/// Fit the runs and judge them.
-pub fn study(runs: Vec<RunEntrapment>) -> ConstitutiveStudy {
-    let points: Vec<RatePoint> = runs
-        .iter()
-        .flat_map(|r| &r.windows)
-        .map(|w| RatePoint {
-            flux: w.flux_m_s,
-            rate: w.rate_per_s,
-            rate_per_capture: w.rate_per_capture,
-        })
-        .collect();
-    let fit = fit_proportionality(&points).ok_or_else(|| {
-        format!(
-            "{} windows over the runs: the fit needs at least three with a spread of u c and a distance travelled",
-            points.len()
-        )
-    });
-    let lambdas: Vec<Option<Estimate>> = runs.iter().map(|r| r.lambda.value().copied()).collect();
-    let c: Vec<f64> = runs.iter().map(|r| r.concentration).collect();
-    let u: Vec<f64> = runs.iter().map(|r| r.darcy_velocity_m_s).collect();
-    let with_c = log_slope(&c, &lambdas);
-    let with_u = log_slope(&u, &lambdas);
-    let verdict = verdict(&fit, &with_c, &with_u, &runs);
-    let found = |r: Result<LogSlope, String>| match r {
-        Ok(v) => Found::Value(v),
-        Err(why) => Found::missing(why),
-    };
-    ConstitutiveStudy {
-        fit: match fit {
-            Ok(f) => Found::Value(f),
-            Err(why) => Found::missing(why),
-        },
-        lambda_against_concentration: found(with_c),
-        lambda_against_velocity: found(with_u),
-        verdict,
-        runs,
-    }
+/// λ of a set of windows: their captures over the distance the particles travelled in them
+/// (`path_length::lambda_per_distance`), with the distance's bounds; and that distance (m, the
+/// middle of the bounds).
+pub fn pooled_lambda(windows: &[&EntrapmentWindow]) -> (Option<Estimate>, u64, f64) {
+    let captures: u64 = windows.iter().map(|w| w.captures).sum();
+    let per = |w: &&EntrapmentWindow| 1.0 / w.rate_per_capture;
+    let least: f64 = windows.iter().map(|w| w.flux_least_m_s * per(w)).sum();
+    let most: f64 = windows.iter().map(|w| w.flux_most_m_s * per(w)).sum();
+    (
+        lambda_per_distance(captures, least, most),
+        captures,
+        0.5 * (least + most),
+    )
 }
 
 #[cfg(test)]

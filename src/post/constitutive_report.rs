@@ -5,7 +5,8 @@
 
 use super::charts::spans_decades;
 use super::compare::{aligned_table, show};
-use super::constitutive::{ConstitutiveStudy, Parameter, RunEntrapment};
+use super::constitutive::{Dispersion, Parameter, RunEntrapment};
+use super::constitutive_verdict::{sig, ConstitutiveStudy, Judgement};
 use super::found::Found;
 use super::lambda::Estimate;
 use super::plots::{Chart, Corner, Mark, Series};
@@ -49,24 +50,24 @@ pub fn rate_chart(s: &ConstitutiveStudy, title: &str) -> Result<Chart, String> {
             .collect();
         series.push(points);
     }
-    if let Some(f) = s.fit.value() {
-        let (lo, hi) = windows()
-            .map(|w| w.flux_m_s)
-            .filter(|x| *x > 0.0)
-            .fold((f64::INFINITY, 0.0f64), |(l, h), x| (l.min(x), h.max(x)));
-        let xs: Vec<f64> = (0..=40)
-            .map(|i| {
-                let t = i as f64 / 40.0;
-                if log {
-                    lo * (hi / lo).powf(t)
-                } else {
-                    hi * t
-                }
-            })
-            .collect();
+    let (lo, hi) = windows()
+        .map(|w| w.flux_m_s)
+        .filter(|x| *x > 0.0)
+        .fold((f64::INFINITY, 0.0f64), |(l, h), x| (l.min(x), h.max(x)));
+    let xs: Vec<f64> = (0..=40)
+        .map(|i| {
+            let t = i as f64 / 40.0;
+            if log {
+                lo * (hi / lo).powf(t)
+            } else {
+                hi * t
+            }
+        })
+        .collect();
+    if let Some(f) = s.whole_runs.fit.value() {
         series.push(Series::new(
             format!(
-                "T = a + b u c: b = {:.0} 1/m, a = {:.2e} 1/s",
+                "all windows: T = a + b u c, b = {:.0} 1/m, a = {:.2e} 1/s",
                 f.slope.value, f.intercept.value
             ),
             xs.iter()
@@ -75,7 +76,14 @@ pub fn rate_chart(s: &ConstitutiveStudy, title: &str) -> Result<Chart, String> {
             Mark::Line,
         ));
         series.push(Series::new(
-            format!("T = λ u c: λ = {:.0} 1/m", f.lambda.value),
+            format!("all windows: T = λ u c, λ = {:.0} 1/m", f.lambda.value),
+            xs.iter().map(|&x| (x, f.lambda.value * x)).collect(),
+            Mark::Line,
+        ));
+    }
+    if let Some(f) = s.clean_bed.fit.value() {
+        series.push(Series::new(
+            format!("first windows: T = λ u c, λ = {:.0} 1/m", f.lambda.value),
             xs.iter().map(|&x| (x, f.lambda.value * x)).collect(),
             Mark::Line,
         ));
@@ -87,7 +95,12 @@ pub fn rate_chart(s: &ConstitutiveStudy, title: &str) -> Result<Chart, String> {
         series,
         log_x: log,
         log_y: log,
-        legend_at: Corner::UpperLeft,
+        // on log axes the data climb from lower left to upper right; T = 0 is not drawn
+        legend_at: if log {
+            Corner::LowerRight
+        } else {
+            Corner::UpperLeft
+        },
     })
 }
 
@@ -118,25 +131,31 @@ pub fn lambda_chart(s: &ConstitutiveStudy, title: &str) -> Result<Chart, String>
         points.y_range = rs.iter().map(|(_, l)| (l.low, l.high)).collect();
         series.push(points);
     }
-    if let Some(f) = s.fit.value() {
-        let (lo, hi) = judged
-            .iter()
-            .map(|r| 100.0 * r.concentration)
-            .fold((f64::INFINITY, 0.0f64), |(l, h), c| (l.min(c), h.max(c)));
-        series.push(Series::new(
-            format!("pooled λ = {:.0} 1/m", f.lambda.value),
-            vec![(lo, f.lambda.value), (hi, f.lambda.value)],
-            Mark::Line,
-        ));
+    let (lo, hi) = judged
+        .iter()
+        .map(|r| 100.0 * r.concentration)
+        .fold((f64::INFINITY, 0.0f64), |(l, h), c| (l.min(c), h.max(c)));
+    for (name, j) in [
+        ("all windows", &s.whole_runs),
+        ("first windows", &s.clean_bed),
+    ] {
+        if let Some(f) = j.fit.value() {
+            series.push(Series::new(
+                format!("pooled λ, {name} = {:.0} 1/m", f.lambda.value),
+                vec![(lo, f.lambda.value), (hi, f.lambda.value)],
+                Mark::Line,
+            ));
+        }
     }
     Ok(Chart {
         title: title.into(),
         x_label: "injected concentration c, % by volume".into(),
-        y_label: "λ = T / ⟨u c⟩, 1/m".into(),
+        y_label: "λ = T / ⟨u c⟩ over each run's windows, 1/m".into(),
         series,
         log_x: spans_decades(judged.iter().map(|r| r.concentration), 0.5),
         log_y: false,
-        legend_at: Corner::UpperRight,
+        // λ rises with c when it changes at all: the upper left is free
+        legend_at: Corner::UpperLeft,
     })
 }
 
@@ -154,21 +173,22 @@ fn est_cells(l: &Found<Estimate>) -> String {
 /// constitutive.csv: one row per run.
 pub fn runs_csv(s: &ConstitutiveStudy) -> String {
     let mut out = String::from(
-        "concentration,darcy_velocity_m_s,concentration_text,velocity_text,injected,exited,retained,in_flight,straining,bridging,deposition,windows,captures,lambda_per_m,lambda_low_per_m,lambda_high_per_m,nominal_flux_m_s,flux_over_nominal,sigma_end,deviates,wall_time_s\n",
+        "concentration,darcy_velocity_m_s,concentration_text,velocity_text,injected,exited,retained,in_flight,straining,bridging,deposition,windows,captures,lambda_per_m,lambda_low_per_m,lambda_high_per_m,first_window_lambda_per_m,first_window_lambda_low_per_m,first_window_lambda_high_per_m,nominal_flux_m_s,flux_over_nominal,sigma_end,deviates_whole_run,deviates_clean_bed,wall_time_s\n",
     );
-    let deviates = |r: &RunEntrapment| {
-        s.verdict.deviations.iter().any(|d| {
+    let deviates = |j: &Judgement, r: &RunEntrapment| {
+        j.verdict.deviations.iter().any(|d| {
             d.concentration_text == r.concentration_text && d.velocity_text == r.velocity_text
         })
     };
-    for r in &s.runs {
+    for (i, r) in s.runs.iter().enumerate() {
+        let first = Found::from_option(s.clean_bed.cells[i].lambda, String::new);
         let [st, br, de] = r
             .mechanisms
             .map(|m| m.map(|v| v.to_string()))
             .unwrap_or_default();
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{st},{br},{de},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{st},{br},{de},{},{},{},{},{},{},{},{},{},{}",
             e(r.concentration),
             e(r.darcy_velocity_m_s),
             r.concentration_text,
@@ -180,13 +200,15 @@ pub fn runs_csv(s: &ConstitutiveStudy) -> String {
             r.windows.len(),
             r.windows.iter().map(|w| w.captures).sum::<u64>(),
             est_cells(&r.lambda),
+            est_cells(&first),
             e(r.nominal_flux_m_s),
             r.flux_over_nominal
                 .value()
                 .map(|v| e(*v))
                 .unwrap_or_default(),
             e(r.sigma_end),
-            deviates(r),
+            deviates(&s.whole_runs, r),
+            deviates(&s.clean_bed, r),
             r.wall_time_s.map(e).unwrap_or_default(),
         );
     }
@@ -223,7 +245,18 @@ pub fn windows_csv(s: &ConstitutiveStudy) -> String {
 }
 
 fn range(p: &Parameter) -> String {
-    format!("{} ({} to {})", show(p.value), show(p.low), show(p.high))
+    format!("{} ({} to {})", sig(p.value), sig(p.low), sig(p.high))
+}
+
+fn dispersion(d: &Dispersion) -> String {
+    if d.dof == 0 {
+        "no degree of freedom".to_string()
+    } else {
+        format!(
+            "ĉ = {:.2} on {} dof, ×{:.2}",
+            d.dispersion, d.dof, d.widening
+        )
+    }
 }
 
 /// constitutive.md: the report section. `plots` are the stems written under plots/, `skipped`
@@ -233,105 +266,112 @@ pub fn markdown(s: &ConstitutiveStudy, plots: &[&str], skipped: &[(&str, String)
     let _ = writeln!(out, "{}\n", s.verdict.sentence);
     out += "T = ∂σ/∂t per window against the particles' own volume flux ⟨u c⟩ over the sample \
 (captures and axial distance travelled, each particle at its own speed); weighted least squares \
-with Poisson counting variances, intervals 95 %, widened by √ĉ (Student t) when the points \
-scatter beyond counting noise.\n\n";
-    let dispersion = |d: &super::constitutive::Dispersion| {
-        if d.dof == 0 {
-            "no degree of freedom".to_string()
-        } else {
-            format!(
-                "ĉ = {:.2} on {} dof, ×{:.2}",
-                d.dispersion, d.dof, d.widening
-            )
-        }
+with Poisson counting variances; λ ∝ c^p and λ ∝ u^q by Poisson regression of each run's \
+captures over its distance travelled; intervals 95 %, widened by √ĉ (Student t) when the points \
+scatter beyond counting noise. The clean bed is each run's first window (σ near 0 in every \
+cell, so the cells are compared at matched σ); the whole runs compare them at the different σ \
+they reach.\n\n";
+    let header: Vec<String> = [
+        "quantity",
+        "clean bed: first windows",
+        "whole runs: all windows",
+    ]
+    .map(String::from)
+    .to_vec();
+    let judgements = [&s.clean_bed, &s.whole_runs];
+    let row = |name: &str, cell: &dyn Fn(&Judgement) -> String| {
+        let mut r = vec![name.to_string()];
+        r.extend(judgements.iter().map(|j| cell(j)));
+        r
     };
-    let header: Vec<String> = ["quantity", "value (95 %)", "scatter"]
-        .map(String::from)
-        .to_vec();
-    let mut rows = Vec::new();
-    match s.fit.value() {
-        Some(f) => {
-            rows.push(vec![
-                "slope b of T = a + b ⟨u c⟩, 1/m".into(),
-                range(&f.slope),
-                dispersion(&f.line_dispersion),
-            ]);
-            rows.push(vec![
-                "intercept a, 1/s".into(),
-                range(&f.intercept),
-                format!("{} windows", f.points),
-            ]);
-            rows.push(vec![
-                "slope-only λ of T = λ ⟨u c⟩, 1/m".into(),
-                range(&f.lambda),
-                dispersion(&f.lambda_dispersion),
-            ]);
-        }
-        None => rows.push(vec![
-            "T against ⟨u c⟩".into(),
-            format!("— ({})", s.fit.reason().unwrap_or_default()),
-            String::new(),
-        ]),
-    }
-    for (name, l) in [
-        (
-            "λ against c: log-log slope",
-            &s.lambda_against_concentration,
+    let fit_cell =
+        |j: &Judgement, get: &dyn Fn(&super::constitutive::ProportionalityFit) -> String| match j
+            .fit
+            .value()
+        {
+            Some(f) => get(f),
+            None => format!("— ({})", j.fit.reason().unwrap_or_default()),
+        };
+    let slope_cell = |l: &Found<super::constitutive::LogSlope>| match l.value() {
+        Some(l) => format!(
+            "{}; {}, {} runs",
+            range(&l.exponent),
+            dispersion(&l.dispersion),
+            l.runs
         ),
-        ("λ against u: log-log slope", &s.lambda_against_velocity),
-    ] {
-        rows.push(match l.value() {
-            Some(l) => vec![
-                name.into(),
-                range(&l.exponent),
-                format!("{}; {} runs", dispersion(&l.dispersion), l.runs),
-            ],
-            None => vec![
-                name.into(),
-                format!("— ({})", l.reason().unwrap_or_default()),
-                String::new(),
-            ],
-        });
-    }
+        None => format!("— ({})", l.reason().unwrap_or_default()),
+    };
+    let rows = vec![
+        row("σ up to (window mean)", &|j| {
+            format!("{:.3e}", j.sigma_max)
+        }),
+        row("slope b of T = a + b ⟨u c⟩, 1/m", &|j| {
+            fit_cell(j, &|f| {
+                format!("{}; {}", range(&f.slope), dispersion(&f.line_dispersion))
+            })
+        }),
+        row("intercept a, 1/s", &|j| {
+            fit_cell(j, &|f| {
+                format!("{}; {} windows", range(&f.intercept), f.points)
+            })
+        }),
+        row("slope-only λ of T = λ ⟨u c⟩, 1/m", &|j| {
+            fit_cell(j, &|f| {
+                format!("{}; {}", range(&f.lambda), dispersion(&f.lambda_dispersion))
+            })
+        }),
+        row("λ ∝ c^p: p", &|j| {
+            slope_cell(&j.lambda_against_concentration)
+        }),
+        row("λ ∝ u^q: q", &|j| slope_cell(&j.lambda_against_velocity)),
+        row("verdict", &|j| {
+            format!("{:?}", j.verdict.holds).to_lowercase()
+        }),
+    ];
     out += &aligned_table(&header, &rows);
 
-    // λ of each cell: concentrations down, velocities across.
+    // λ of each cell: concentrations down, velocities across, once per judgement.
     let cs = distinct(s.runs.iter().map(|r| r.concentration_text.clone()));
     let us = distinct(s.runs.iter().map(|r| r.velocity_text.clone()));
-    let mut header = vec!["λ, 1/m (95 %)".to_string()];
-    header.extend(us.iter().map(|u| format!("u = {u}")));
-    let rows: Vec<Vec<String>> = cs
-        .iter()
-        .map(|c| {
-            let mut row = vec![format!("c = {c}")];
-            for u in &us {
-                let r = s
-                    .runs
-                    .iter()
-                    .find(|r| &r.concentration_text == c && &r.velocity_text == u);
-                row.push(match r.map(|r| &r.lambda) {
-                    Some(Found::Value(l)) => {
-                        let mark = if s
-                            .verdict
-                            .deviations
-                            .iter()
-                            .any(|d| &d.concentration_text == c && &d.velocity_text == u)
-                        {
-                            " **≠**"
-                        } else {
-                            ""
-                        };
-                        format!("{} ({}–{}){mark}", show(l.value), show(l.low), show(l.high))
-                    }
-                    Some(Found::Missing { reason, .. }) => format!("— ({reason})"),
-                    None => "— (no run)".into(),
-                });
-            }
-            row
-        })
-        .collect();
-    out += "\n";
-    out += &aligned_table(&header, &rows);
+    for (title, j) in [
+        ("clean bed (first window)", &s.clean_bed),
+        ("whole runs", &s.whole_runs),
+    ] {
+        let mut header = vec![format!("λ, 1/m (95 %), {title}")];
+        header.extend(us.iter().map(|u| format!("u = {u}")));
+        let rows: Vec<Vec<String>> = cs
+            .iter()
+            .map(|c| {
+                let mut row = vec![format!("c = {c}")];
+                for u in &us {
+                    let cell = j
+                        .cells
+                        .iter()
+                        .find(|x| &x.concentration_text == c && &x.velocity_text == u);
+                    row.push(match cell {
+                        Some(x) => match x.lambda {
+                            Some(l) => {
+                                let mark =
+                                    if j.verdict.deviations.iter().any(|d| {
+                                        &d.concentration_text == c && &d.velocity_text == u
+                                    }) {
+                                        " **≠**"
+                                    } else {
+                                        ""
+                                    };
+                                format!("{} ({}–{}){mark}", sig(l.value), sig(l.low), sig(l.high))
+                            }
+                            None => "— (no window)".into(),
+                        },
+                        None => "— (no run)".into(),
+                    });
+                }
+                row
+            })
+            .collect();
+        out += "\n";
+        out += &aligned_table(&header, &rows);
+    }
     out += "\n**≠**: the pooled λ lies outside the cell's interval.\n\n";
 
     let header: Vec<String> = [

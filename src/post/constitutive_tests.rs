@@ -1,6 +1,7 @@
 use super::*;
 use crate::geom::Axis;
 use crate::native::dem::Mechanism;
+use crate::post::constitutive_verdict::{verdict, Cell, Holds};
 use crate::post::records::FateRecord;
 
 fn points(a: f64, b: f64) -> Vec<RatePoint> {
@@ -63,66 +64,58 @@ fn the_slope_only_lambda_is_captures_over_distance() {
     assert!(fit_proportionality(&p[..2]).is_none());
 }
 
-fn estimate(value: f64) -> Option<Estimate> {
-    Some(Estimate {
-        value,
-        low: value * (-0.2f64).exp(),
-        high: value * 0.2f64.exp(),
-        count: 30,
-    })
-}
-
 #[test]
 fn log_slopes_recover_a_power_law_and_zero() {
+    // Exact counts k = D · 300 c^0.5 over distances that differ from run to run.
     let c = [0.005, 0.01, 0.02, 0.04, 0.005, 0.04];
-    let l: Vec<_> = c
+    let d = [0.4, 0.3, 0.2, 0.1, 0.25, 0.05];
+    let k: Vec<f64> = c
         .iter()
-        .map(|c: &f64| estimate(300.0 * c.powf(0.5)))
+        .zip(&d)
+        .map(|(c, d): (&f64, &f64)| d * 300.0 * c.powf(0.5))
         .collect();
-    let s = log_slope(&c, &l).unwrap();
-    assert!((s.exponent.value - 0.5).abs() < 1e-12, "{s:?}");
+    let s = log_slope(&c, &k, &d).unwrap();
+    assert!((s.exponent.value - 0.5).abs() < 1e-10, "{s:?}");
+    assert!(s.dispersion.chi2 < 1e-12, "{s:?}");
     assert_eq!(s.runs, 6);
-    let flat: Vec<_> = c.iter().map(|_| estimate(300.0)).collect();
-    let s = log_slope(&c, &flat).unwrap();
+    let flat: Vec<f64> = d.iter().map(|d| d * 300.0).collect();
+    let s = log_slope(&c, &flat, &d).unwrap();
     assert!(
-        s.exponent.value.abs() < 1e-12 && s.exponent.contains(0.0),
+        s.exponent.value.abs() < 1e-10 && s.exponent.contains(0.0),
         "{s:?}"
     );
-    // A run without a capture has no ln λ; one value of x has no slope.
+    // A run without a capture still counts; one with no distance does not.
     let mut some = flat.clone();
-    some[1] = None;
-    assert_eq!(log_slope(&c, &some).unwrap().runs, 5);
+    some[1] = 0.0;
+    assert_eq!(log_slope(&c, &some, &d).unwrap().runs, 6);
+    let mut gone = d;
+    gone[1] = 0.0;
+    assert_eq!(log_slope(&c, &flat, &gone).unwrap().runs, 5);
     assert_eq!(
-        log_slope(&[0.01, 0.01], &flat[..2]).unwrap_err(),
-        "2 runs with a capture at 1 distinct values: a slope needs two values with captures"
+        log_slope(&[0.01, 0.01], &flat[..2], &d[..2]).unwrap_err(),
+        "2 runs at 1 distinct values: a slope needs two values"
+    );
+    assert_eq!(
+        log_slope(&c, &[0.0; 6], &d).unwrap_err(),
+        "no capture in 6 runs: no λ to fit"
+    );
+    // Captures only at the smallest c: the likelihood grows without bound as p → −∞.
+    assert_eq!(
+        log_slope(&[0.01, 0.02], &[5.0, 0.0], &[1.0, 1.0]).unwrap_err(),
+        "the Poisson fit has no finite maximum (the captures sit at one end of the values)"
     );
 }
 
-fn run(c: &str, u: &str, lambda: Option<(f64, f64, f64)>) -> RunEntrapment {
-    RunEntrapment {
+fn cell(c: &str, u: &str, lambda: Option<(f64, f64, f64)>) -> Cell {
+    Cell {
         concentration_text: c.into(),
         velocity_text: u.into(),
-        concentration: 0.01,
-        darcy_velocity_m_s: 1e-3,
-        nominal_flux_m_s: 1e-5,
-        injected: 10,
-        exited: 5,
-        retained: 3,
-        in_flight: 2,
-        windows: Vec::new(),
-        lambda: match lambda {
-            Some((value, low, high)) => Found::Value(Estimate {
-                value,
-                low,
-                high,
-                count: 3,
-            }),
-            None => Found::missing("no window".into()),
-        },
-        flux_over_nominal: Found::Value(1.0),
-        sigma_end: 0.0,
-        mechanisms: None,
-        wall_time_s: None,
+        lambda: lambda.map(|(value, low, high)| Estimate {
+            value,
+            low,
+            high,
+            count: 3,
+        }),
     }
 }
 
@@ -167,50 +160,53 @@ fn slope(value: f64, low: f64, high: f64) -> LogSlope {
 
 #[test]
 fn the_verdict_says_whether_the_law_holds_and_where_it_breaks() {
-    let runs = [
-        run("1 %", "1 mm/s", Some((290.0, 200.0, 400.0))),
-        run("2 %", "1 mm/s", Some((310.0, 250.0, 380.0))),
+    let cells = [
+        cell("1 %", "1 mm/s", Some((290.0, 200.0, 400.0))),
+        cell("2 %", "1 mm/s", Some((310.0, 250.0, 380.0))),
     ];
     let v = verdict(
+        "On the clean bed",
         &Ok(fit(p(1e-7, -2e-7, 4e-7))),
         &Ok(slope(0.02, -0.1, 0.14)),
         &Ok(slope(-0.05, -0.2, 0.1)),
-        &runs,
+        &cells,
     );
     assert_eq!(v.holds, Holds::Yes);
     assert_eq!(
         v.sentence,
-        "T = λ(σ) u c holds on this grid: the intercept is consistent with 0 and λ is independent of c and of u within the intervals (T against u c: slope 300 (250 to 350) 1/m, intercept 1.00e-7 (-2.00e-7 to 4.00e-7) 1/s; slope-only λ = 300 (260 to 340) 1/m; λ against c: log-log slope 0.0200 (-0.100 to 0.140); against u: -0.0500 (-0.200 to 0.100)). No cell of the grid has a λ that differs from the pooled λ beyond its own 95 % interval (2 cells)."
+        "On the clean bed, T = λ(σ) u c holds: the intercept is consistent with 0 and λ is independent of c and of u within the intervals (T against u c: slope 300 (250 to 350) 1/m, intercept 1.00e-7 (-2.00e-7 to 4.00e-7) 1/s; slope-only λ = 300 (260 to 340) 1/m; λ against c: log-log slope 0.0200 (-0.100 to 0.140); against u: -0.0500 (-0.200 to 0.100)). No cell's λ differs from the pooled λ beyond its own 95 % interval (2 cells)."
     );
 
-    let runs = [
-        run("1 %", "1 mm/s", Some((290.0, 200.0, 400.0))),
-        run("4 %", "0.25 mm/s", Some((600.0, 450.0, 780.0))),
-        run("4 %", "2 mm/s", None),
+    let cells = [
+        cell("1 %", "1 mm/s", Some((290.0, 200.0, 400.0))),
+        cell("4 %", "0.25 mm/s", Some((600.0, 450.0, 780.0))),
+        cell("4 %", "2 mm/s", None),
     ];
     let v = verdict(
+        "Over whole runs",
         &Ok(fit(p(2e-6, 1e-6, 3e-6))),
         &Ok(slope(0.3, 0.1, 0.5)),
         &Ok(slope(-0.05, -0.2, 0.1)),
-        &runs,
+        &cells,
     );
     assert_eq!(v.holds, Holds::No);
     assert_eq!(
         v.sentence,
-        "T = λ(σ) u c does not hold on this grid: the intercept of T against u c, 2.00e-6 (1.00e-6 to 3.00e-6) 1/s, excludes 0; λ grows with c (log-log slope 0.300 (0.100 to 0.500), excluding 0) (T against u c: slope 300 (250 to 350) 1/m, intercept 2.00e-6 (1.00e-6 to 3.00e-6) 1/s; slope-only λ = 300 (260 to 340) 1/m; λ against c: log-log slope 0.300 (0.100 to 0.500); against u: -0.0500 (-0.200 to 0.100)). It breaks at 1 of 2 cells, whose λ excludes the pooled 300 1/m: c = 4 %, u = 0.25 mm/s (λ = 600 (450 to 780) 1/m) (by chance alone about 0.1 of 2 would at 95 %)."
+        "Over whole runs, T = λ(σ) u c does not hold: the intercept of T against u c, 2.00e-6 (1.00e-6 to 3.00e-6) 1/s, excludes 0; λ grows with c (log-log slope 0.300 (0.100 to 0.500), excluding 0) (T against u c: slope 300 (250 to 350) 1/m, intercept 2.00e-6 (1.00e-6 to 3.00e-6) 1/s; slope-only λ = 300 (260 to 340) 1/m; λ against c: log-log slope 0.300 (0.100 to 0.500); against u: -0.0500 (-0.200 to 0.100)). It breaks at 1 of 2 cells, whose λ excludes the pooled 300 1/m: c = 4 %, u = 0.25 mm/s (λ = 600 (450 to 780) 1/m) (by chance alone about 0.1 of 2 would at 95 %)."
     );
     assert_eq!(v.deviations.len(), 1);
 
     let v = verdict(
-        &Err("2 windows over the runs: too few".into()),
+        "Over whole runs",
+        &Err("2 windows: too few".into()),
         &Ok(slope(0.3, 0.1, 0.5)),
-        &Err("1 runs with a capture".into()),
-        &runs,
+        &Err("1 runs at 1 distinct values".into()),
+        &cells,
     );
     assert_eq!(v.holds, Holds::Undecided);
     assert_eq!(
         v.sentence,
-        "Whether T = λ(σ) u c holds cannot be judged on this grid: the fit of T against u c: 2 windows over the runs: too few; λ against u: 1 runs with a capture."
+        "Over whole runs, whether T = λ(σ) u c holds cannot be judged: the fit of T against u c: 2 windows: too few; λ against u: 1 runs at 1 distinct values."
     );
 }
 

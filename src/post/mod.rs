@@ -7,6 +7,7 @@ pub mod compare;
 pub mod compare_series;
 pub mod constitutive;
 pub mod constitutive_report;
+pub mod constitutive_verdict;
 pub mod convergence;
 pub mod dbf_analytic;
 pub mod dbf_solver;

@@ -103,8 +103,11 @@ pub fn run_loop(
     particles: &mut dyn ParticleSolver,
     on_interval: impl FnMut(&IntervalRecord),
 ) -> Result<CoupledRun> {
+    let walls = WallField::from_mask_refined(clean, schedule.axis, schedule.wall_refine)
+        .context("particles: pore walls")?;
     run_loop_from(
         clean,
+        &walls,
         schedule,
         flow_solver,
         flow,
@@ -120,12 +123,15 @@ pub fn run_loop(
 pub type AtBoundary<'a> =
     dyn FnMut(&LoopState, &dyn FlowSolver, &dyn ParticleSolver) -> Result<()> + 'a;
 
-/// Run (or continue) the loop from `state`, with `flow` the current flow of `flow_solver`.
+/// Run (or continue) the loop from `state`, with `flow` the current flow of `flow_solver` and
+/// `walls` the particles' walls of the clean grains (`WallField::from_mask_refined` of `clean`
+/// at `schedule.wall_refine`, built by the caller, which also reports their threshold).
 /// `at_boundary` sees the state and both solvers after every interval (checkpoints); an error
 /// from it (a stop request) ends the loop with that error.
 #[allow(clippy::too_many_arguments)]
 pub fn run_loop_from(
     clean: &PoreMask,
+    walls: &WallField,
     schedule: &Schedule,
     flow_solver: &mut dyn FlowSolver,
     mut flow: Box<dyn SolvedFlow>,
@@ -140,8 +146,6 @@ pub fn run_loop_from(
     // them into the walls as well (as this loop did first) counted each such contact twice, and
     // put a released particle, and any particle touching a newly painted one, deep inside voxel
     // walls: the hard cases (cases/hard/clog) saw particles at 3 m/s in a 0.04 m/s flow.
-    let walls = WallField::from_mask_refined(clean, schedule.axis, schedule.wall_refine)
-        .context("particles: pore walls")?;
     let mut max_fluid_speed = flow.max_speed();
     let steps = (schedule.duration / schedule.interval).ceil().max(1.0) as usize;
     let first = if state.clogged_at.is_some() {
@@ -152,7 +156,7 @@ pub fn run_loop_from(
     for step in first..steps {
         let t = state.time;
         let dt = (schedule.duration - t).min(schedule.interval);
-        particles.advance(flow.as_ref(), &walls, dt, &mut state.events)?;
+        particles.advance(flow.as_ref(), walls, dt, &mut state.events)?;
         state.time = if step + 1 == steps {
             schedule.duration
         } else {

@@ -118,16 +118,25 @@ pub struct PoreAnalysis {
 impl PoreAnalysis {
     /// Labels and transforms `mask`. Errors: an inconsistent mask, or no pore voxels.
     pub fn new(mask: &PoreMask) -> Result<PoreAnalysis, PoreSpaceError> {
-        Self::with_distance(mask).map(|(a, _)| a)
+        Self::with_distance(mask, None).map(|(a, _)| a)
     }
 
-    /// As [`PoreAnalysis::new`], also returning the open-boundary squared distance field.
-    fn with_distance(mask: &PoreMask) -> Result<(PoreAnalysis, Vec<f32>), PoreSpaceError> {
+    /// As [`PoreAnalysis::new`], also returning the open-boundary squared distance field;
+    /// with `require` an axis that must percolate, checked before the distance transform.
+    fn with_distance(
+        mask: &PoreMask,
+        require: Option<Axis>,
+    ) -> Result<(PoreAnalysis, Vec<f32>), PoreSpaceError> {
         let labels = RunLabels::new(mask)?;
         if labels.components().is_empty() {
             return Err(PoreSpaceError::NoPore);
         }
         let stats = PerAxis::from_fn(|a| labels.stats(a));
+        if let Some(axis) = require {
+            if stats.get(axis).connected_porosity == 0.0 {
+                return Err(not_percolating(&labels, &stats, axis));
+            }
+        }
         let sq = pore_squared_distance(mask, Outside::Open)?;
         let mut percolation = PerAxis::from_fn(|_| None);
         for a in Axis::ALL {
@@ -163,6 +172,16 @@ impl PoreAnalysis {
         ))
     }
 
+    /// Porosity split by connectivity along each axis.
+    pub fn stats(&self) -> &PerAxis<PorosityStats> {
+        &self.stats
+    }
+
+    /// Percolation diameter along each axis (`None` where the axis does not percolate).
+    pub fn percolation(&self) -> &PerAxis<Option<PercolationDiameter>> {
+        &self.percolation
+    }
+
     /// The summary for flow along `axis` (the same as [`PoreSpace::summary`]).
     pub fn summary(&self, axis: Axis) -> PoreSpaceSummary {
         summary_of(
@@ -179,7 +198,7 @@ impl PoreSpace {
     /// Analyses `mask` for flow along `axis`. Errors: an inconsistent mask, no pore voxels, or a
     /// pore space that does not percolate along `axis`.
     pub fn analyse(mask: &PoreMask, axis: Axis) -> Result<PoreSpace, PoreSpaceError> {
-        let (analysis, mut sq) = PoreAnalysis::with_distance(mask)?;
+        let (analysis, mut sq) = PoreAnalysis::with_distance(mask, Some(axis))?;
         let fluid = analysis.fluid(axis)?;
         let component_count = analysis.labels.components().len();
         let PoreAnalysis {

@@ -2,9 +2,8 @@
 //! percolation and percolation diameters on every axis, optionally pore sizes.
 
 use crate::geom::Axis;
-use crate::image::components::porosity_stats;
 use crate::image::pore_size::{pore_size_distribution, PoreSizeDistribution, PoreSizeOptions};
-use crate::image::pore_space::{PerAxis, PoreSpace, PoreSpaceError};
+use crate::image::pore_space::{PerAxis, PoreAnalysis};
 use crate::image::voxel::PoreMask;
 use crate::progress::Stage;
 use anyhow::Result;
@@ -49,32 +48,17 @@ pub fn inspect(
     with_pore_size: bool,
 ) -> Result<InspectReport> {
     let stage = Stage::start("pore-space analysis");
-    // Analyse along the requested axis, or along any axis that percolates, so that the
-    // percolation diameters of every percolating axis are reported.
-    let mut space = None;
-    for axis in std::iter::once(flow_axis).chain(Axis::ALL) {
-        match PoreSpace::analyse(mask, axis) {
-            Ok(s) => {
-                space = Some(s);
-                break;
-            }
-            Err(PoreSpaceError::NotPercolating { .. }) => continue,
-            Err(e) => return Err(e.into()),
-        }
-    }
-    let stats = match &space {
-        Some(s) => s.stats,
-        None => PerAxis::from_fn(|a| porosity_stats(mask, a).expect("mask checked")),
-    };
+    // One labelling and one distance transform give every axis's porosity split and the
+    // percolation diameter of every axis that percolates, whichever axis was asked for.
+    let space = PoreAnalysis::new(mask)?;
+    let stats = *space.stats();
     let here = stats.get(flow_axis);
     let length = |v: Option<f64>| if voxel_size_known { v } else { None };
-    let (diam_m, diam_vox) = match &space {
-        Some(s) => (
-            s.percolation.map(|p| length(p.map(|p| p.diameter_m))),
-            s.percolation.map(|p| p.map(|p| p.diameter_voxels)),
-        ),
-        None => (PerAxis::from_fn(|_| None), PerAxis::from_fn(|_| None)),
-    };
+    let percolation = space.percolation();
+    let (diam_m, diam_vox) = (
+        percolation.map(|p| length(p.map(|p| p.diameter_m))),
+        percolation.map(|p| p.map(|p| p.diameter_voxels)),
+    );
     drop(space);
     let analysis = stage.finish();
     let mut timings = Timings {

@@ -22,7 +22,7 @@ use crate::image::voxel::PoreMask;
 use crate::liggghts::{ExchangeStats, LiggghtsParticles, LiggghtsSetup};
 use crate::native::dem::{
     choose_near_wall, near_wall_fraction, near_wall_radius, wall_mask, wall_refinement, EventKind,
-    Mechanism, NearWallChoice, ParticleEvent,
+    Mechanism, NearWallChoice, ParticleEvent, WallField,
 };
 use crate::post::records::{FateRecord, EVENTS_HEADER};
 use crate::post::sample::SampleInfo;
@@ -57,19 +57,14 @@ pub fn wall_refine_of(fluid: &PoreMask, particles: &ParticlePlan) -> usize {
 }
 
 /// The particles' straining threshold along `axis`, m: the percolation diameter of the pore
-/// space their walls bound (`native::dem::wall_mask` of `fluid` at `refine`, with the same side
-/// walls), the largest sphere whose centre can cross from inlet to outlet where it fits. `None`
-/// when that pore space does not percolate. `plan` and the run report this value, and
+/// space their walls bound (`walls`, from `native::dem::wall_mask`; the side walls are added
+/// as the DEM's), the largest sphere whose centre can cross from inlet to outlet where it fits.
+/// `None` when that pore space does not percolate. `plan` and the run report this value, and
 /// d/d_perc is taken against it.
-pub fn wall_percolation_diameter(
-    fluid: &PoreMask,
-    axis: Axis,
-    refine: usize,
-) -> Result<Option<f64>> {
-    let walls = wall_mask(fluid, refine).context("particles: pore walls")?;
-    let sq = pore_squared_distance(&walls, Outside::Open)
+pub fn wall_percolation_diameter(walls: &PoreMask, axis: Axis) -> Result<Option<f64>> {
+    let sq = pore_squared_distance(walls, Outside::Open)
         .context("particles: distance map of the walls' pore space")?;
-    Ok(percolation_diameter_from(&walls, &sq, axis)
+    Ok(percolation_diameter_from(walls, &sq, axis)
         .context("particles: percolation diameter of the walls' pore space")?
         .map(|p| p.diameter_m))
 }
@@ -182,7 +177,12 @@ pub fn run_particles(
         wall_refine: wall_refine_of(fluid, particles),
     };
     let near_wall = near_wall_choice(fluid, axis, particles)?;
-    let wall_percolation_diameter_m = wall_percolation_diameter(fluid, axis, schedule.wall_refine)?;
+    // The walls' pore space is built once: its percolation diameter is reported, and the DEM's
+    // signed distance is taken from it.
+    let wall_space = wall_mask(fluid, schedule.wall_refine).context("particles: pore walls")?;
+    let wall_percolation_diameter_m = wall_percolation_diameter(&wall_space, axis)?;
+    let walls = WallField::from_mask_closed(&wall_space, axis).context("particles: pore walls")?;
+    drop(wall_space);
     let mut dem = particles.dem.clone();
     dem.faxen = near_wall.faxen;
     let mut native: Option<NativeParticles> = None;
@@ -243,6 +243,7 @@ pub fn run_particles(
     let mut record_error = None;
     let run = run_loop_from(
         fluid,
+        &walls,
         &schedule,
         flow_solver,
         flow,

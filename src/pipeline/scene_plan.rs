@@ -118,8 +118,9 @@ pub fn scene_plan(plan: &Plan) -> Result<ScenePlan> {
         .context("percolation diameter along the flow axis")?;
     // The straining threshold is the one of the walls the particles will meet.
     let wall_refine = super::particle_stage::wall_refine_of(&space.fluid, particles);
-    let percolation =
-        super::particle_stage::wall_percolation_diameter(&space.fluid, axis, wall_refine)?
+    let walls = crate::native::dem::wall_mask(&space.fluid, wall_refine)
+        .context("particles: pore walls")?;
+    let percolation = super::particle_stage::wall_percolation_diameter(&walls, axis)?
             .with_context(|| {
                 format!(
                     "{}: the particles' walls (smoothed, {wall_refine}x finer) do not percolate along {axis}",

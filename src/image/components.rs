@@ -511,6 +511,7 @@ mod tests {
             dims: [2, 2, 2],
             voxel_size: 1.0,
             pore: vec![true; 7],
+            surface: None,
         };
         assert!(matches!(
             RunLabels::new(&m),

@@ -466,6 +466,7 @@ mod tests {
             dims,
             voxel_size: 1.0,
             pore: vec![true; 3],
+            surface: None,
         };
         assert!(pore_distance(&bad, Outside::Open).is_err());
     }

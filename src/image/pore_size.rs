@@ -641,6 +641,7 @@ mod tests {
             dims: [3, 3, 3],
             voxel_size: 1.0,
             pore: vec![],
+            surface: None,
         };
         assert!(local_thickness(&bad, PoreSizeOptions::default()).is_err());
     }

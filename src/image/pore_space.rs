@@ -364,6 +364,7 @@ mod tests {
             dims,
             voxel_size: 1.0,
             pore: vec![],
+            surface: None,
         };
         assert_eq!(
             PoreSpace::analyse(&bad, Axis::X).unwrap_err().to_string(),

@@ -65,20 +65,35 @@ pub fn gaussian(values: &[f64], dims: [usize; 3], sigma: f64) -> Vec<f64> {
     cur
 }
 
-/// The pore space of `mask` on a grid `refine` times finer per axis, with the voxel staircase
-/// smoothed away: the pore indicator (1 in pore, 0 in solid) is smoothed with a Gaussian of
-/// `sigma` image voxels ([`gaussian`], mirrored at the box faces, so a face stays a flat cut),
-/// interpolated trilinearly to the fine voxel centres, and a fine voxel is pore where the result
-/// exceeds 1/2 (the interface of the binary image: a flat face between pore and solid stays where
-/// it was). Voxel size divided by `refine`. `refine = 1` and `sigma = 0` give `mask` back.
+/// The standard deviation (image voxels) of the Gaussian that defines poretrap's pore surface
+/// from a binary image: the ½-level set of the smoothed pore indicator, interpolated
+/// trilinearly between the voxel centres. The flow solver's walls (`flow.surface: smoothed`),
+/// the native DEM's walls and the percolation diameter that `inspect` and `plan` report are all
+/// this one surface, at their own grid.
 ///
-/// Why: particles of a radius near the voxel size rest against the steps of a voxelised surface
-/// (ledges one voxel high) that a real grain does not have; see `native::dem::walls`.
-pub fn smoothed_refinement(mask: &PoreMask, refine: usize, sigma: f64) -> PoreMask {
+/// Why 0.6: the surface must recover the sub-voxel position of a resolved wall from its
+/// staircase (a flat wall at any orientation is a fixed point of the smoothing; a rough staircase
+/// needs σ of about half a voxel to be averaged out) without closing what the image resolves:
+/// at σ = 0.6 a one-voxel slit stays open (indicator 0.59 at its centre) and a two-voxel
+/// slit keeps its width to 0.01 voxel, while curved walls move by about σ²/R (0.03 voxel
+/// on a grain of radius 12 voxels). On Boolean sphere packs the percolation diameter of
+/// σ = 0.5–0.7 is within 4 % of the exact packs' (the staircase's is 2–13 % low, σ = 1 2–8 %
+/// high; BENCHMARKS.md, straining threshold by surface).
+pub const SURFACE_SMOOTHING_VOXELS: f64 = 0.6;
+
+/// The smoothed pore indicator of `mask` (σ = `sigma` image voxels, mirrored at the box faces)
+/// interpolated trilinearly to the voxel centres of a grid `refine` times finer, mapped by `f`.
+fn refined_level<T: Send>(
+    mask: &PoreMask,
+    refine: usize,
+    sigma: f64,
+    f: impl Fn(f64) -> T + Sync,
+) -> (Dims, Vec<T>) {
     let r = refine.max(1);
     let d = mask.dims;
     let indicator: Vec<f64> = mask.pore.iter().map(|&p| f64::from(u8::from(p))).collect();
     let smooth = gaussian(&indicator, d, sigma);
+    drop(indicator);
     let fine: Dims = [d[0] * r, d[1] * r, d[2] * r];
     // Per axis: for fine index i, the coarse cell i0 (between centres i0, i0 + 1) and weight.
     let weights: Vec<Vec<(usize, f64)>> = (0..3)
@@ -93,29 +108,50 @@ pub fn smoothed_refinement(mask: &PoreMask, refine: usize, sigma: f64) -> PoreMa
         })
         .collect();
     let step = |a: usize| usize::from(d[a] > 1);
-    let mut pore = vec![false; volume(fine)];
-    pore.par_chunks_mut(fine[0] * fine[1])
-        .enumerate()
-        .for_each(|(k, slab)| {
-            let (k0, fz) = weights[2][k];
-            for j in 0..fine[1] {
-                let (j0, fy) = weights[1][j];
-                for i in 0..fine[0] {
-                    let (i0, fx) = weights[0][i];
-                    let at = |di: usize, dj: usize, dk: usize| {
-                        smooth[linear(d, i0 + di * step(0), j0 + dj * step(1), k0 + dk * step(2))]
-                    };
-                    let x0 = at(0, 0, 0) + (at(1, 0, 0) - at(0, 0, 0)) * fx;
-                    let x1 = at(0, 1, 0) + (at(1, 1, 0) - at(0, 1, 0)) * fx;
-                    let x2 = at(0, 0, 1) + (at(1, 0, 1) - at(0, 0, 1)) * fx;
-                    let x3 = at(0, 1, 1) + (at(1, 1, 1) - at(0, 1, 1)) * fx;
-                    let y0 = x0 + (x1 - x0) * fy;
-                    let y1 = x2 + (x3 - x2) * fy;
-                    slab[i + fine[0] * j] = y0 + (y1 - y0) * fz > 0.5;
-                }
-            }
-        });
-    PoreMask::new(fine, mask.voxel_size / r as f64, pore)
+    let mut out: Vec<T> = Vec::with_capacity(volume(fine));
+    out.par_extend((0..fine[2]).into_par_iter().flat_map_iter(|k| {
+        let (k0, fz) = weights[2][k];
+        let (weights, smooth, f) = (&weights, &smooth, &f);
+        (0..fine[1] * fine[0]).map(move |n| {
+            let (i, j) = (n % fine[0], n / fine[0]);
+            let (j0, fy) = weights[1][j];
+            let (i0, fx) = weights[0][i];
+            let at = |di: usize, dj: usize, dk: usize| {
+                smooth[linear(d, i0 + di * step(0), j0 + dj * step(1), k0 + dk * step(2))]
+            };
+            let x0 = at(0, 0, 0) + (at(1, 0, 0) - at(0, 0, 0)) * fx;
+            let x1 = at(0, 1, 0) + (at(1, 1, 0) - at(0, 1, 0)) * fx;
+            let x2 = at(0, 0, 1) + (at(1, 0, 1) - at(0, 0, 1)) * fx;
+            let x3 = at(0, 1, 1) + (at(1, 1, 1) - at(0, 1, 1)) * fx;
+            let y0 = x0 + (x1 - x0) * fy;
+            let y1 = x2 + (x3 - x2) * fy;
+            f(y0 + (y1 - y0) * fz)
+        })
+    }));
+    (fine, out)
+}
+
+/// The pore space of `mask` on a grid `refine` times finer per axis, with the voxel staircase
+/// smoothed away: the pore indicator (1 in pore, 0 in solid) is smoothed with a Gaussian of
+/// `sigma` image voxels ([`gaussian`], mirrored at the box faces, so a face stays a flat cut),
+/// interpolated trilinearly to the fine voxel centres, and a fine voxel is pore where the result
+/// exceeds 1/2 (the interface of the binary image: a flat face between pore and solid stays where
+/// it was). Voxel size divided by `refine`. `refine = 1` and `sigma = 0` give `mask` back.
+///
+/// Why: particles of a radius near the voxel size rest against the steps of a voxelised surface
+/// (ledges one voxel high) that a real grain does not have; see `native::dem::walls`.
+pub fn smoothed_refinement(mask: &PoreMask, refine: usize, sigma: f64) -> PoreMask {
+    let (fine, pore) = refined_level(mask, refine, sigma, |v| v > 0.5);
+    PoreMask::new(fine, mask.voxel_size / refine.max(1) as f64, pore)
+}
+
+/// [`smoothed_refinement`] with the smoothed indicator kept at every fine voxel centre
+/// ([`PoreMask::surface`]): the flow solver reads where the ½-level set crosses each link
+/// between a fluid face and a wall from it.
+pub fn smoothed_surface(mask: &PoreMask, refine: usize, sigma: f64) -> PoreMask {
+    let (fine, both) = refined_level(mask, refine, sigma, |v| (v > 0.5, v as f32));
+    let (pore, level) = both.into_iter().unzip();
+    PoreMask::new(fine, mask.voxel_size / refine.max(1) as f64, pore).with_surface(level)
 }
 
 #[cfg(test)]

@@ -41,6 +41,7 @@ pub fn sieve(
         dims,
         voxel_size,
         pore,
+        surface: None,
     }
 }
 
@@ -79,6 +80,7 @@ pub fn dead_end_channel(
         dims,
         voxel_size,
         pore,
+        surface: None,
     }
 }
 

@@ -1,6 +1,7 @@
 //! In-memory voxel images: grey samples as read from disk, and the binary pore mask.
 
 use crate::geom::{volume, Dims};
+use std::sync::Arc;
 
 /// The stored samples of a voxel image, x fastest, then y, then z.
 #[derive(Clone, Debug, PartialEq)]
@@ -71,6 +72,12 @@ pub struct PoreMask {
     /// Voxel edge length, m.
     pub voxel_size: f64,
     pub pore: Vec<bool>,
+    /// Where the pore surface lies inside the voxels, when known: the Gaussian-smoothed pore
+    /// indicator at every voxel centre (x fastest, as `pore`), whose trilinear interpolant's
+    /// ½-level set is the pore surface (`image::smooth::smoothed_surface`). `None`: the surface
+    /// is the voxel staircase. The flow solver places its no-slip walls on it; voxels made solid
+    /// later (clogging) are staircase walls whatever this says.
+    pub surface: Option<Arc<Vec<f32>>>,
 }
 
 impl PoreMask {
@@ -80,7 +87,15 @@ impl PoreMask {
             dims,
             voxel_size,
             pore,
+            surface: None,
         }
+    }
+
+    /// The same mask with the sub-voxel surface `level` (one value per voxel) attached.
+    pub fn with_surface(mut self, level: Vec<f32>) -> Self {
+        debug_assert_eq!(level.len(), self.pore.len());
+        self.surface = Some(Arc::new(level));
+        self
     }
 
     /// Pore voxels / all voxels.

@@ -480,6 +480,7 @@ mod tests {
             dims,
             voxel_size: 1e-6,
             pore,
+            surface: None,
         };
         let (stl, n) = voxel_surface_stl(&mask, [false, true, true], "walls");
         assert_eq!(n.faces, 4 * 3 * 4);

@@ -838,6 +838,7 @@ mod tests {
             dims: [2, 2, 2],
             voxel_size: 1.0,
             pore: vec![true; 3],
+            surface: None,
         };
         let e = Surface::extract(&bad, Axis::X, &all_pores(0.0)).unwrap_err();
         assert_eq!(

@@ -16,7 +16,8 @@
 //! `d` is the same-component face of `nbr[d]`; it couples iff that face is an unknown.
 
 use super::error::StokesError;
-use super::wall_closure::{DuctFactors, Run};
+use super::surface::SurfaceLinks;
+use super::wall_closure::{plane_wall_coefficient, DuctFactors, Run, MAX_RUN};
 use super::{Drive, Sides, StokesParams, WallClosure};
 use crate::geom::{linear, Dims};
 use crate::image::voxel::PoreMask;
@@ -273,7 +274,7 @@ impl Grid {
             q != NONE && !ghost_of(o)
         };
         // stencil: neighbour bits and diagonal
-        let mut walls2 = vec![[[0u8; 3]; 3]; n];
+        let mut walls2 = vec![[[0u8; 4]; 3]; n];
         for idx in 0..n {
             let cc = [
                 coord[idx][0] as usize,
@@ -289,6 +290,7 @@ impl Grid {
                 let mut wl2: u32 = 0; // twice the part of it from no-slip walls across the face
                 let mut wall_dirs: u8 = 0; // directions in which those walls are
                 let mut wf2: u32 = 0; // of which walls that are a fluid|solid face a voxel away
+                let mut wf_dirs: u8 = 0; // directions of those
                 for d in 0..6 {
                     let t = d / 2;
                     let w2: u32 = if half && t != c { 1 } else { 2 }; // twice the weight
@@ -343,6 +345,7 @@ impl Grid {
                                     dg2 += w2; // neighbour face is a fluid|solid wall face: u_c = 0 there
                                     wl2 += w2;
                                     wf2 += w2;
+                                    wf_dirs |= 1 << d;
                                     wall_dirs |= 1 << d;
                                 }
                             } else {
@@ -353,6 +356,7 @@ impl Grid {
                                     dg2 += w2;
                                     wl2 += w2;
                                     wf2 += w2;
+                                    wf_dirs |= 1 << d;
                                     wall_dirs |= 1 << d;
                                 } else {
                                     dg2 += 2 * w2;
@@ -369,17 +373,26 @@ impl Grid {
                     ));
                 }
                 m[idx] |= dg2 << (DIAG_SHIFT + 5 * c);
-                walls2[idx][c] = [wl2 as u8, wall_dirs, wf2 as u8];
+                walls2[idx][c] = [wl2 as u8, wall_dirs, wf2 as u8, wf_dirs];
             }
         }
-        let wall_extra = match params.wall_closure {
-            WallClosure::Linear => vec![[0.0f32; 3]; n + 1],
-            WallClosure::LocalDuct => {
-                let mut extra = DuctFactors::with_shared(|f| duct_closure(&nbr, &m, &walls2, f));
-                extra.push([0.0; 3]);
-                extra
-            }
+        let surface = mask
+            .surface
+            .as_deref()
+            .map(|level| SurfaceLinks::new(level, dims, periodic));
+        let cell_coord = |i: usize| coord[i].map(usize::from);
+        let closure = Closure {
+            nbr: &nbr,
+            m: &m,
+            walls2: &walls2,
+            surface: surface.as_ref(),
+            coord: &cell_coord,
         };
+        let mut wall_extra = match params.wall_closure {
+            WallClosure::Linear => closure.linear(),
+            WallClosure::LocalDuct => DuctFactors::with_shared(|f| closure.duct(f)),
+        };
+        wall_extra.push([0.0; 3]);
         drop(walls2);
         let n_fluid = (0..n).filter(|&i| m[i] & GHOST == 0).count();
         // the dummy cell: index n, no unknowns, every missing neighbour points at it, so that
@@ -413,70 +426,202 @@ impl Grid {
     }
 }
 
-/// The extra viscous diagonal of every face from the local-duct closure (`wall_closure.rs`):
-/// per component c, the runs of c-faces along the two transverse directions give each face its
-/// local duct, whose factor scales the face's wall terms.
-fn duct_closure(
-    nbr: &[[u32; 6]],
-    m: &[u32],
-    walls2: &[[[u8; 3]; 3]],
-    factors: &mut DuctFactors,
-) -> Vec<[f32; 3]> {
-    let n = m.len();
-    let mut extra = vec![[0.0f32; 3]; n];
-    let face = |q: u32, c: usize| q != NONE && m[q as usize] & active_bit(c) != 0;
-    let mut runs: [Vec<Run>; 2] = [vec![Run::open(); n], vec![Run::open(); n]];
-    let mut members: Vec<usize> = Vec::new();
-    for c in 0..3 {
-        for (slot, t) in (0..3).filter(|&t| t != c).enumerate() {
-            let (lo, hi) = (2 * t, 2 * t + 1);
-            let runs = &mut runs[slot];
-            for r in runs.iter_mut() {
-                *r = Run::open();
-            }
-            for start in 0..n {
-                if m[start] & active_bit(c) == 0 || face(nbr[start][lo], c) {
-                    continue;
-                }
-                members.clear();
-                let mut f = start;
-                loop {
-                    members.push(f);
-                    let q = nbr[f][hi];
-                    if !face(q, c) || q as usize == start {
-                        break;
-                    }
-                    f = q as usize;
-                }
-                // a run that ends without a wall (a symmetry side, the inlet/outlet plane where
-                // the tangential velocity is odd) continues as its mirror image
-                let wall_lo = walls2[start][c][1] & (1 << lo) != 0;
-                let wall_hi = walls2[f][c][1] & (1 << hi) != 0;
-                let len = members.len();
-                for (p, &fi) in members.iter().enumerate() {
-                    runs[fi] = match (wall_lo, wall_hi) {
-                        (true, true) => Run::walls(len, p),
-                        (false, true) => Run::walls(2 * len, len + p),
-                        (true, false) => Run::walls(2 * len, p),
-                        (false, false) => Run::open(),
-                    };
-                }
-            }
-        }
-        for i in 0..n {
-            let w2 = walls2[i][c][0];
-            if w2 == 0 || m[i] & active_bit(c) == 0 {
-                continue;
-            }
-            let g = factors.factor(runs[0][i], runs[1][i]);
-            // a wall face a voxel away (coefficient 1 in the linear closure) ends the run in the
-            // face's plane at the solid cube's edge, half a voxel away, as the duct model has it:
-            // it counts as a half-voxel wall (coefficient 2) before the duct factor
-            let total = w2 as f32 + walls2[i][c][2] as f32;
-            extra[i][c] = 0.5 * (g * total - w2 as f32);
+/// What the wall closures read of the grid under construction.
+struct Closure<'a> {
+    nbr: &'a [[u32; 6]],
+    m: &'a [u32],
+    /// Per cell and component: twice the wall part of the diagonal, the wall directions, twice
+    /// the part from wall faces a voxel away, and their directions.
+    walls2: &'a [[[u8; 4]; 3]],
+    surface: Option<&'a SurfaceLinks<'a>>,
+    coord: &'a dyn Fn(usize) -> [usize; 3],
+}
+
+impl Closure<'_> {
+    /// Weight of a transverse link of the face (½ on the inlet and outlet faces).
+    fn weight(&self, i: usize, c: usize) -> f32 {
+        if self.m[i] & half_bit(c) != 0 {
+            0.5
+        } else {
+            1.0
         }
     }
-    extra
+
+    /// The wall's distance along slot `d` from the surface, or the staircase's.
+    fn theta(&self, i: usize, c: usize, d: usize, staircase: f64) -> f64 {
+        self.surface
+            .and_then(|s| s.theta((self.coord)(i), c, d))
+            .unwrap_or(staircase)
+    }
+
+    /// The wall's distance along wall slot `d`, where the surface has no crossing the
+    /// staircase's: half a voxel to a solid cube's face, one voxel to a wall face (a fluid|solid
+    /// face whose zero normal velocity is the tangential no-slip there).
+    fn wall_theta(&self, i: usize, c: usize, d: usize) -> f64 {
+        let staircase = if self.walls2[i][c][3] & (1 << d) != 0 {
+            1.0
+        } else {
+            0.5
+        };
+        self.theta(i, c, d, staircase)
+    }
+
+    /// The linear (ghost-value) closure: 0 on the staircase; with a surface, each wall link
+    /// gets 1/θ instead of the staircase's 2 (wall half a voxel away) or 1 (a wall face one
+    /// voxel away).
+    fn linear(&self) -> Vec<[f32; 3]> {
+        let n = self.m.len();
+        let mut extra = vec![[0.0f32; 3]; n];
+        if self.surface.is_none() {
+            return extra;
+        }
+        for (i, e) in extra.iter_mut().enumerate() {
+            for (c, ec) in e.iter_mut().enumerate() {
+                let [w2, dirs, _, _] = self.walls2[i][c];
+                if w2 == 0 || self.m[i] & active_bit(c) == 0 {
+                    continue;
+                }
+                let mut coeff = 0.0f32;
+                for d in (0..6).filter(|&d| dirs & (1 << d) != 0) {
+                    coeff += self.weight(i, c) / self.wall_theta(i, c, d) as f32;
+                }
+                *ec = coeff - 0.5 * w2 as f32;
+            }
+        }
+        extra
+    }
+
+    /// The extra viscous diagonal of every face from the local-duct closure (`wall_closure.rs`):
+    /// per component c, the runs of c-faces along the two transverse directions give each face
+    /// its local duct, whose factor scales the face's wall terms.
+    ///
+    /// With a sub-voxel surface each wall link instead gets the exact coefficient of the plane
+    /// gap along its own direction ([`plane_wall_coefficient`]), from the walls' distances
+    /// beyond both ends of the run. The rectangle's corner cells are not used there: the
+    /// surface has no right-angled corners (the smoothing rounds them; a curved wall's steps
+    /// are not corners), and at a staircase step they made a smooth wall about 5 % too
+    /// resistive (Zick & Homsy spheres). What the closure needs of the flow is only the shape
+    /// of the profile along the run, and that is a parabola vanishing at both walls in any
+    /// locally unidirectional gap: a plane channel, and every chord of a circular tube.
+    fn duct(&self, factors: &mut DuctFactors) -> Vec<[f32; 3]> {
+        let (nbr, m, walls2) = (self.nbr, self.m, self.walls2);
+        let n = m.len();
+        let mut extra = vec![[0.0f32; 3]; n];
+        let face = |q: u32, c: usize| q != NONE && m[q as usize] & active_bit(c) != 0;
+        let mut runs: [Vec<Run>; 2] = [vec![Run::open(); n], vec![Run::open(); n]];
+        // with a surface: per face and slot, the run's length, wall flags and wall distances
+        let mut gaps: [Vec<Gap>; 2] = if self.surface.is_some() {
+            [vec![Gap::default(); n], vec![Gap::default(); n]]
+        } else {
+            [Vec::new(), Vec::new()]
+        };
+        let mut members: Vec<usize> = Vec::new();
+        for c in 0..3 {
+            for (slot, t) in (0..3).filter(|&t| t != c).enumerate() {
+                let (lo, hi) = (2 * t, 2 * t + 1);
+                let runs = &mut runs[slot];
+                for r in runs.iter_mut() {
+                    *r = Run::open();
+                }
+                for start in 0..n {
+                    if m[start] & active_bit(c) == 0 || face(nbr[start][lo], c) {
+                        continue;
+                    }
+                    members.clear();
+                    let mut f = start;
+                    loop {
+                        members.push(f);
+                        let q = nbr[f][hi];
+                        if !face(q, c) || q as usize == start {
+                            break;
+                        }
+                        f = q as usize;
+                    }
+                    // a run that ends without a wall (a symmetry side, the inlet/outlet plane
+                    // where the tangential velocity is odd) continues as its mirror image
+                    let wall_lo = walls2[start][c][1] & (1 << lo) != 0;
+                    let wall_hi = walls2[f][c][1] & (1 << hi) != 0;
+                    let len = members.len();
+                    for (p, &fi) in members.iter().enumerate() {
+                        runs[fi] = match (wall_lo, wall_hi) {
+                            (true, true) => Run::walls(len, p),
+                            (false, true) => Run::walls(2 * len, len + p),
+                            (true, false) => Run::walls(2 * len, p),
+                            (false, false) => Run::open(),
+                        };
+                    }
+                    if self.surface.is_some() && (wall_lo || wall_hi) {
+                        let gap = Gap {
+                            len: len.min(MAX_RUN) as u16,
+                            wall_lo,
+                            wall_hi,
+                            theta: [
+                                if wall_lo {
+                                    self.wall_theta(start, c, lo)
+                                } else {
+                                    0.5
+                                } as f32,
+                                if wall_hi {
+                                    self.wall_theta(f, c, hi)
+                                } else {
+                                    0.5
+                                } as f32,
+                            ],
+                        };
+                        gaps[slot][start] = gap;
+                        gaps[slot][f] = gap;
+                    }
+                }
+            }
+            for i in 0..n {
+                let w2 = walls2[i][c][0];
+                if w2 == 0 || m[i] & active_bit(c) == 0 {
+                    continue;
+                }
+                if self.surface.is_none() {
+                    let g = factors.factor(runs[0][i], runs[1][i]);
+                    // a wall face a voxel away (coefficient 1 in the linear closure) ends the
+                    // run in the face's plane at the solid cube's edge, half a voxel away, as the
+                    // duct model has it: a half-voxel wall (coefficient 2) before the factor
+                    let total = w2 as f32 + walls2[i][c][2] as f32;
+                    extra[i][c] = 0.5 * (g * total - w2 as f32);
+                    continue;
+                }
+                let dirs = walls2[i][c][1];
+                let mut coeff = 0.0f64;
+                for (slot, t) in (0..3).filter(|&t| t != c).enumerate() {
+                    let gap = gaps[slot][i];
+                    for (end, d) in [(0usize, 2 * t), (1, 2 * t + 1)] {
+                        if dirs & (1 << d) == 0 {
+                            continue;
+                        }
+                        let theta = f64::from(gap.theta[end]);
+                        coeff += if gap.wall_lo && gap.wall_hi {
+                            plane_wall_coefficient(
+                                theta,
+                                f64::from(gap.theta[1 - end]),
+                                gap.len as usize,
+                            )
+                        } else {
+                            plane_wall_coefficient(theta, theta, 2 * gap.len as usize)
+                        };
+                    }
+                }
+                extra[i][c] = self.weight(i, c) * coeff as f32 - 0.5 * w2 as f32;
+            }
+        }
+        extra
+    }
+}
+
+/// A run of faces along one direction as the sub-voxel duct closure needs it.
+#[derive(Clone, Copy, Default)]
+struct Gap {
+    len: u16,
+    wall_lo: bool,
+    wall_hi: bool,
+    /// Distance of the wall beyond the first and the last face of the run, cells.
+    theta: [f32; 2],
 }
 
 /// Pore voxels that lie on a face-connected path carrying flow along `axis`: connected to both

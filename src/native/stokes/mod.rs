@@ -85,6 +85,7 @@ mod operator;
 mod par;
 mod sampler;
 mod schur;
+mod surface;
 #[cfg(test)]
 mod tests;
 mod wall_closure;
@@ -433,12 +434,22 @@ fn pad(mask: &PoreMask, axis: usize, b: usize) -> PoreMask {
     dims[axis] += 2 * b;
     let nv = dims[0] * dims[1] * dims[2];
     let mut pore = vec![true; nv];
+    // the buffer slices are fully fluid: indicator 1
+    let mut level = mask.surface.as_ref().map(|_| vec![1.0f32; nv]);
     for l in 0..mask.pore.len() {
         let mut p = unlinear(mask.dims, l);
         p[axis] += b;
-        pore[linear(dims, p[0], p[1], p[2])] = mask.pore[l];
+        let at = linear(dims, p[0], p[1], p[2]);
+        pore[at] = mask.pore[l];
+        if let (Some(out), Some(src)) = (level.as_mut(), mask.surface.as_ref()) {
+            out[at] = src[l];
+        }
     }
-    PoreMask::new(dims, mask.voxel_size, pore)
+    let padded = PoreMask::new(dims, mask.voxel_size, pore);
+    match level {
+        Some(level) => padded.with_surface(level),
+        None => padded,
+    }
 }
 
 /// Initial guess from a previous field (same grid shape and kind of drive), rescaled to this

@@ -5,6 +5,7 @@
 use super::tests::mask_from;
 use super::*;
 use crate::geom::Axis;
+use crate::geom::Dims;
 use crate::image::resample::upsample_mask;
 
 fn params(closure: WallClosure) -> StokesParams {
@@ -104,4 +105,58 @@ fn zigzag_duct_against_the_refined_staircase() {
     let old = conductance(&mask, WallClosure::Linear) / limit - 1.0;
     eprintln!("zigzag: local duct {new:+.4}, linear {old:+.4} (order {p:.2})");
     assert!(new.abs() < 0.15, "zigzag: {new}");
+}
+
+/// A level field for a known surface: ½ + (signed distance into the pore)/6 voxels, clamped to
+/// [0, 1], at every voxel centre, and the mask of the centres inside. Linear in the distance near
+/// the surface, so the solver's crossings are those of the surface itself to O(h²κ).
+pub(crate) fn exact_surface(dims: Dims, distance: impl Fn([f64; 3]) -> f64) -> PoreMask {
+    let mut level = Vec::with_capacity(dims[0] * dims[1] * dims[2]);
+    for k in 0..dims[2] {
+        for j in 0..dims[1] {
+            for i in 0..dims[0] {
+                let d = distance([i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5]);
+                level.push((0.5 + d / 6.0).clamp(0.0, 1.0) as f32);
+            }
+        }
+    }
+    let pore = level.iter().map(|&v| v > 0.5).collect();
+    PoreMask::new(dims, 1.0, pore).with_surface(level)
+}
+
+/// Plane channels whose walls are not on voxel faces (0.3 voxel inside the first cell, 0.2
+/// voxel beyond the last): the sub-voxel closure carries the exact flux of the true gap.
+#[test]
+fn plane_channels_with_walls_inside_the_voxels() {
+    for n in [2usize, 3, 4, 8] {
+        let (lo, hi) = (1.3, n as f64 + 1.2);
+        let q = |w: usize| {
+            let mask = exact_surface([4, n + 3, w], |p| (p[1] - lo).min(hi - p[1]));
+            conductance(&mask, WallClosure::LocalDuct)
+        };
+        let per_width = (q(60) - q(40)) / 20.0;
+        let exact = (hi - lo).powi(3) / 12.0;
+        let err = per_width / exact - 1.0;
+        eprintln!("sub-voxel channel {n}: {err:+.5}");
+        assert!(err.abs() < 0.01, "n {n}: {err}");
+    }
+}
+
+/// Circular tubes of radius 2–6 voxels on their own surface (not the staircase): within 5 %
+/// of Poiseuille's π R⁴ / 8 at one cell per voxel (measured −1.4 % at R = 2, −2.7 % at 2.5,
+/// within 0.6 % from R = 3). The linear closure on the same surface is +11 % at R = 2.
+#[test]
+fn circular_tubes_on_their_surface() {
+    for r in [2.0f64, 2.5, 3.0, 4.0, 5.0, 6.0] {
+        let n = 2 * r.ceil() as usize + 4;
+        let c = n as f64 / 2.0;
+        let mask = exact_surface([2, n, n], |p| {
+            r - ((p[1] - c).powi(2) + (p[2] - c).powi(2)).sqrt()
+        });
+        let exact = std::f64::consts::PI * r.powi(4) / 8.0;
+        let err = conductance(&mask, WallClosure::LocalDuct) / exact - 1.0;
+        let lin = conductance(&mask, WallClosure::Linear) / exact - 1.0;
+        eprintln!("tube {r}: sub-voxel local duct {err:+.4}, linear {lin:+.4}");
+        assert!(err.abs() < 0.05, "tube {r}: {err}");
+    }
 }

@@ -294,6 +294,7 @@ fn non_percolating_is_a_clear_error() {
         dims: [3, 3, 3],
         voxel_size: 1.0,
         pore: vec![true; 5],
+        surface: None,
     };
     assert!(matches!(
         solve(&bad, &params(PD, Sides::Wall), None, &mut |_| {}),
@@ -457,4 +458,45 @@ fn progress_is_reported_and_deterministic() {
     assert_eq!(a.residual_history.len(), a.iterations);
     let b = solve(&mask, &p, None, &mut |_| {}).unwrap();
     assert_eq!(a.permeability_m2, b.permeability_m2);
+}
+
+/// Zick & Homsy on the sphere's own surface (the solver's walls where the sphere crosses each
+/// link, sub-voxel local-duct closure): within 1 % at N = 40 voxels per cell and within 3 % at
+/// N = 24 (measured: −0.80 / −0.64 / −0.31 % at 40, +0.47 / −0.83 / +0.46 % at 24). The same
+/// cells on the smoothed surface of their binary image (`image::smooth`, σ = 0.6: what a run of a
+/// segmented image gets) at N = 40: within 1 % (measured −0.19 / −0.36 / +0.04 %).
+fn sc_surface(n: usize, c: f64, kk: f64, tol: f64) {
+    use crate::image::smooth::{smoothed_surface, SURFACE_SMOOTHING_VOXELS};
+    let (staircase, a) = sc_cell(n, c);
+    let kzh = 2.0 * a * a / (9.0 * c * kk);
+    let m = n as f64 * 0.5;
+    let exact = super::narrow_tests::exact_surface([n, n, n], |p| {
+        ((p[0] - m).powi(2) + (p[1] - m).powi(2) + (p[2] - m).powi(2)).sqrt() - a
+    });
+    let p = params(PD, Sides::Symmetry);
+    let f = run(&exact, &p);
+    let err = f.permeability_m2 / kzh - 1.0;
+    eprintln!("SC N {n} c {c}: on the sphere {err:+.4}");
+    assert!(f.converged);
+    assert!(err.abs() < tol, "SC N {n} c {c}: k/k_ZH - 1 = {err}");
+    if n >= 40 {
+        let image = smoothed_surface(&staircase, 1, SURFACE_SMOOTHING_VOXELS);
+        let e = run(&image, &p).permeability_m2 / kzh - 1.0;
+        eprintln!("SC N {n} c {c}: on the smoothed image {e:+.4}");
+        assert!(e.abs() < 0.01, "SC N {n} c {c}, smoothed image: {e}");
+    }
+}
+
+#[test]
+fn sc_surface_40() {
+    for (c, kk) in [(0.027, 2.008), (0.125, 4.292), (0.343, 15.4)] {
+        sc_surface(40, c, kk, 0.01);
+    }
+}
+
+#[test]
+fn sc_surface_24() {
+    for (c, kk) in [(0.027, 2.008), (0.125, 4.292), (0.343, 15.4)] {
+        sc_surface(24, c, kk, 0.03);
+    }
 }

@@ -46,6 +46,17 @@
 //! - The geometry is the voxel staircase: refining the flow grid converges to the same k with
 //!   either closure (`flow.refine`, OpenFOAM's voxel route).
 //!
+//! # On a sub-voxel surface
+//!
+//! When the mask carries its surface (`PoreMask::surface`: the smoothed pore indicator whose
+//! ½-level set is the pore wall, `image::smooth::smoothed_surface`), the wall of each link lies
+//! θ ∈ (0, 1] cells from the face (`surface.rs`), and each wall link gets the exact coefficient of
+//! the plane gap along its direction with its two walls where the surface puts them
+//! ([`plane_wall_coefficient`]; the ghost-fluid wall of Shortley & Weller's unequal-arm
+//! Laplacian, with the thin-gap correction of the parabola). The converged answer is then that
+//! of the smooth surface, not of the staircase: Zick & Homsy within 1 % at 24 and 40 voxels per
+//! cell and circular tubes of radius 2–6 voxels within 3 % at one cell per voxel (tests).
+//!
 //! Ends of a run on a symmetry side (or the inlet/outlet planes, where the tangential velocity is
 //! odd) are mirrors: the rectangle continues across them. Runs longer than `MAX_RUN` are taken as
 //! `MAX_RUN` long, with the face at its distance from the nearer end (the factor of a gap that
@@ -220,6 +231,35 @@ impl DuctFactors {
     }
 }
 
+/// Wall coefficient (units μ/h², per unit face area) of the first face of a plane channel whose
+/// faces sit at cell centres 0 … n − 1 and whose walls are `theta` below face 0 and
+/// `theta_other` above face n − 1 (cell edges; the voxel staircase has both ½), such that the
+/// discrete momentum balance with standard second differences inside carries the exact
+/// Poiseuille flux of the gap w = n − 1 + θ + θ_other.
+///
+/// The discrete solution is a parabola u_i = G/(2μ) (i + α)(β − i) with zeros at −α and β:
+/// interior second differences are exact for any α, β, and the two wall equations then fix
+/// C₁ = (β − α + 1)/(αβ) (and C₂ by symmetry). Both walls are shifted by the same ε
+/// (α = θ + ε, β = n − 1 + θ_other + ε) so that Σ u_i = G w³/(12 μ):
+/// nαβ + (β − α) n(n−1)/2 − (n−1)n(2n−1)/6 = w³/6, a quadratic in ε. For θ = θ_other = ½ this
+/// is the face-average closure of [`rectangle_factors`] (C = 6n/(3n − 2) per wall: exact
+/// cell averages); as n grows it tends to the ghost-fluid value 1/θ (Shortley & Weller 1938,
+/// linear profile to the wall).
+pub(crate) fn plane_wall_coefficient(theta: f64, theta_other: f64, n: usize) -> f64 {
+    let nf = n as f64;
+    let (a, b) = (theta, nf - 1.0 + theta_other);
+    let w = a + b;
+    let s1 = nf * (nf - 1.0) / 2.0;
+    let s2 = (nf - 1.0) * nf * (2.0 * nf - 1.0) / 6.0;
+    let r = w * w * w / 6.0 - (b - a) * s1 + s2;
+    if r <= 0.0 {
+        return 1.0 / theta;
+    }
+    let alpha = 0.5 * (a - b + ((b - a) * (b - a) + 4.0 * r / nf).sqrt());
+    let beta = r / (nf * alpha);
+    (beta - alpha + 1.0) / (alpha * beta)
+}
+
 #[cfg(test)]
 mod unit {
     use super::*;
@@ -250,5 +290,58 @@ mod unit {
             assert!((g - exact).abs() < 2e-4 * exact, "w = {w}: {g} vs {exact}");
         }
         assert_eq!(f.factor(Run::walls(6, 2), Run::open()), 1.0);
+    }
+
+    /// The sub-voxel plane channel: with staircase walls it is the face-average closure; with
+    /// walls anywhere, the 1D discrete problem carries the exact flux w³/12; wide gaps tend to
+    /// the ghost-fluid 1/θ.
+    #[test]
+    fn plane_wall_coefficient_gives_the_exact_flux_of_any_gap() {
+        for n in [1usize, 2, 3, 5, 12] {
+            let c = plane_wall_coefficient(0.5, 0.5, n);
+            let exact = 6.0 * n as f64 / (3.0 * n as f64 - 2.0);
+            assert!((c - exact).abs() < 1e-12 * exact, "n = {n}: {c} vs {exact}");
+            for (t1, t2) in [(0.2, 0.9), (0.05, 0.5), (1.0, 1.0), (0.7, 0.3)] {
+                let c1 = plane_wall_coefficient(t1, t2, n);
+                let c2 = plane_wall_coefficient(t2, t1, n);
+                // solve the tridiagonal 1D balance: (u_{i+1} - 2u_i + u_{i-1}) - walls = -1
+                let mut a = vec![vec![0.0f64; n]; n];
+                for i in 0..n {
+                    if i > 0 {
+                        a[i][i - 1] = 1.0;
+                        a[i][i] -= 1.0;
+                    }
+                    if i + 1 < n {
+                        a[i][i + 1] = 1.0;
+                        a[i][i] -= 1.0;
+                    }
+                }
+                a[0][0] -= c1;
+                a[n - 1][n - 1] -= c2;
+                let mut rhs = vec![-1.0f64; n];
+                for k in 0..n {
+                    for i in k + 1..n {
+                        let f = a[i][k] / a[k][k];
+                        for j in k..n {
+                            a[i][j] -= f * a[k][j];
+                        }
+                        rhs[i] -= f * rhs[k];
+                    }
+                }
+                let mut u = vec![0.0f64; n];
+                for i in (0..n).rev() {
+                    let s: f64 = (i + 1..n).map(|j| a[i][j] * u[j]).sum();
+                    u[i] = (rhs[i] - s) / a[i][i];
+                }
+                let q: f64 = u.iter().sum();
+                let w = n as f64 - 1.0 + t1 + t2;
+                assert!(
+                    (q - w.powi(3) / 12.0).abs() < 1e-10,
+                    "n {n}, {t1} {t2}: {q}"
+                );
+            }
+        }
+        let wide = plane_wall_coefficient(0.3, 0.5, 48);
+        assert!((wide * 0.3 - 1.0).abs() < 0.02, "{wide}");
     }
 }

@@ -124,6 +124,7 @@ fn an_inconsistent_mask_gives_an_error_not_empty_walls() {
         dims: [4, 4, 4],
         voxel_size: 1e-6,
         pore: vec![true; 63],
+        surface: None,
     };
     let err = WallField::from_mask(&bad).unwrap_err().to_string();
     assert!(err.starts_with("pore mask unusable for walls:"), "{err}");

@@ -1,0 +1,93 @@
+//! Where the pore surface crosses the links between wall-adjacent faces and their walls.
+//!
+//! With a sub-voxel surface ([`PoreMask::surface`](crate::image::voxel::PoreMask)), the no-slip
+//! wall of a face is not half a voxel away (the staircase) but where the ½-level set of the
+//! trilinearly interpolated smoothed indicator φ crosses the link from the face centre to the
+//! neighbouring face position. Along that link φ is linear (it runs along a grid line of the
+//! interpolant at a fixed fraction of the other two), so the crossing
+//! θ = (φ_f − ½)/(φ_f − φ_n), in cells, is exact for that surface.
+//!
+//! Where the mask and the level disagree (a voxel made solid by clogging, a pore voxel the
+//! level calls solid) there is no crossing on the link and the caller keeps the staircase wall.
+
+use crate::geom::{linear, Dims};
+
+/// Nearest a wall may come to a face centre, cells: keeps the wall coefficient 1/θ bounded
+/// (at most 20× the staircase's 2) where the surface grazes a face.
+pub(crate) const THETA_MIN: f64 = 0.05;
+
+/// The smoothed indicator on the mask's voxel grid and how its box continues.
+pub(crate) struct SurfaceLinks<'a> {
+    level: &'a [f32],
+    dims: Dims,
+    periodic: [bool; 3],
+}
+
+impl<'a> SurfaceLinks<'a> {
+    pub fn new(level: &'a [f32], dims: Dims, periodic: [bool; 3]) -> Self {
+        SurfaceLinks {
+            level,
+            dims,
+            periodic,
+        }
+    }
+
+    /// φ at voxel `p` (may lie one step outside the box: wrapped on a periodic direction,
+    /// else the mirror image, which for one step is the face voxel itself, as the smoothing
+    /// mirrored the field there).
+    fn at(&self, p: [isize; 3]) -> f64 {
+        let mut q = [0usize; 3];
+        for t in 0..3 {
+            let n = self.dims[t] as isize;
+            q[t] = if self.periodic[t] {
+                p[t].rem_euclid(n) as usize
+            } else {
+                p[t].clamp(0, n - 1) as usize
+            };
+        }
+        f64::from(self.level[linear(self.dims, q[0], q[1], q[2])])
+    }
+
+    /// Distance (cells, in [`THETA_MIN`], 1]) from the face of component `c` of cell `cc`
+    /// (the face between cc − e_c and cc) to the surface along neighbour slot `d` (2t: −e_t,
+    /// 2t + 1: +e_t), or `None` when the level has no crossing there.
+    pub fn theta(&self, cc: [usize; 3], c: usize, d: usize) -> Option<f64> {
+        let p = cc.map(|v| v as isize);
+        let mut back = p;
+        back[c] -= 1;
+        let t = d / 2;
+        let s = if d % 2 == 1 { 1 } else { -1 };
+        let (mut q, mut qb) = (p, back);
+        q[t] += s;
+        qb[t] += s;
+        let face = 0.5 * (self.at(p) + self.at(back));
+        let next = 0.5 * (self.at(q) + self.at(qb));
+        if face <= 0.5 || next >= 0.5 {
+            return None;
+        }
+        Some(((face - 0.5) / (face - next)).clamp(THETA_MIN, 1.0))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A flat wall at a voxel face, seen from either side of a smoothed step: θ = ½ exactly;
+    /// a tilted level puts it where the linear interpolant crosses ½.
+    #[test]
+    fn crossings_of_the_interpolated_level() {
+        let dims = [2, 4, 1];
+        // y-profile 0.9, 0.7, 0.3, 0.1 (symmetric about the face at y = 2)
+        let level: Vec<f32> = [0.9f32, 0.9, 0.7, 0.7, 0.3, 0.3, 0.1, 0.1].to_vec();
+        let s = SurfaceLinks::new(&level, dims, [false; 3]);
+        // x-face of cell (1, 1): towards +y the neighbour face at y = 2 has φ = 0.3
+        assert!((s.theta([1, 1, 0], 0, 3).unwrap() - 0.5).abs() < 1e-7);
+        assert!(s.theta([1, 1, 0], 0, 2).is_none());
+        // no crossing between two fluid face positions, nor from a face the level calls solid
+        assert!(s.theta([1, 0, 0], 0, 3).is_none());
+        assert!(s.theta([1, 2, 0], 0, 3).is_none());
+        // no crossing out of the box along z (mirror)
+        assert!(s.theta([1, 1, 0], 0, 5).is_none());
+    }
+}

@@ -69,7 +69,7 @@ fn channel(d: &Path) {
 /// shares (the local-duct default is exact on this channel at any refinement: tested below).
 fn channel_yaml(solver: &str, refine: usize) -> String {
     format!(
-        "version: 1\nname: ch\nimage: {{ path: ch.mhd }}\nflow:\n  solver: {solver}\n  sides: symmetry\n  tolerance: 1e-9\n  refine: {refine}\n  wall_closure: linear\n"
+        "version: 1\nname: ch\nimage: {{ path: ch.mhd }}\nflow:\n  solver: {solver}\n  sides: symmetry\n  tolerance: 1e-9\n  refine: {refine}\n  wall_closure: linear\n  surface: staircase\n"
     )
 }
 
@@ -156,7 +156,7 @@ fn zigzag(d: &Path) {
 
 fn zigzag_yaml(solver: &str, refine: usize) -> String {
     format!(
-        "version: 1\nname: zigzag\nimage: {{ path: zigzag.raw, dims: [12, 8, 4], voxel_size: 1 um }}\nflow:\n  solver: {solver}\n  sides: wall\n  tolerance: 1e-9\n  refine: {refine}\n  wall_closure: linear\n"
+        "version: 1\nname: zigzag\nimage: {{ path: zigzag.raw, dims: [12, 8, 4], voxel_size: 1 um }}\nflow:\n  solver: {solver}\n  sides: wall\n  tolerance: 1e-9\n  refine: {refine}\n  wall_closure: linear\n  surface: staircase\n"
     )
 }
 

@@ -57,18 +57,15 @@ fn sc_cell_through_the_whole_pipeline_matches_zick_and_homsy() {
     let k_md = r["permeability"]["k_mD"].as_f64().unwrap();
     assert!((k_md * 9.869233e-16 / k - 1.0).abs() < 1e-12);
     // k = 2a²/(9cK), K(0.125) = 4.292, a = (3c/4π)^(1/3) L, L = 24 voxels of 10 µm.
-    // The default local-duct closure resolves the voxel staircase, which at 24 voxels per cell
-    // is about 9 % more resistive than the sphere (the staircase refined: −274/N %,
-    // BENCHMARKS.md); its own error estimate (the whole 24³ cell is the probe) is a few per cent.
+    // The default smoothed surface puts the walls inside the voxels where the sphere's staircase
+    // says they are: within 3 % at 24 voxels per cell (the staircase itself, flow.surface:
+    // staircase, is about 9 % more resistive: −274/N %, BENCHMARKS.md).
     let c: f64 = 0.125;
     let a = (3.0 * c / (4.0 * std::f64::consts::PI)).cbrt() * 24.0 * 10e-6;
     let k_zh = 2.0 * a * a / (9.0 * c * 4.292);
     let err = k / k_zh - 1.0;
-    eprintln!("SC 24, local duct: {err:+.4} against Zick & Homsy");
-    assert!(
-        (-0.12..-0.04).contains(&err),
-        "k {k:e} vs Zick & Homsy {k_zh:e}"
-    );
+    eprintln!("SC 24, smoothed surface: {err:+.4} against Zick & Homsy");
+    assert!(err.abs() < 0.03, "k {k:e} vs Zick & Homsy {k_zh:e}");
     let e = r["permeability"]["discretisation_error"].as_f64().unwrap();
     let res = &r["flow"][0]["resolution"];
     assert_eq!(res["relative_error"].as_f64(), Some(e));

@@ -65,21 +65,20 @@ pub fn gaussian(values: &[f64], dims: [usize; 3], sigma: f64) -> Vec<f64> {
     cur
 }
 
-/// The standard deviation (image voxels) of the Gaussian that defines poretrap's pore surface
-/// from a binary image: the ½-level set of the smoothed pore indicator, interpolated
-/// trilinearly between the voxel centres. The flow solver's walls (`flow.surface: smoothed`),
-/// the native DEM's walls and the percolation diameter that `inspect` and `plan` report are all
-/// this one surface, at their own grid.
+/// The standard deviation (image voxels) of the Gaussian that defines the flow's pore surface
+/// from a binary image ([`smoothed_surface`]: the ½-level set of the larger of the smoothed and
+/// the unsmoothed pore indicator, each interpolated trilinearly between the voxel centres).
 ///
-/// Why 0.6: the surface must recover the sub-voxel position of a resolved wall from its
-/// staircase (a flat wall at any orientation is a fixed point of the smoothing; a rough staircase
-/// needs σ of about half a voxel to be averaged out) without closing what the image resolves:
-/// at σ = 0.6 a one-voxel slit stays open (indicator 0.59 at its centre) and a two-voxel
-/// slit keeps its width to 0.01 voxel, while curved walls move by about σ²/R (0.03 voxel
-/// on a grain of radius 12 voxels). On Boolean sphere packs the percolation diameter of
-/// σ = 0.5–0.7 is within 4 % of the exact packs' (the staircase's is 2–13 % low, σ = 1 2–8 %
-/// high; BENCHMARKS.md, straining threshold by surface).
-pub const SURFACE_SMOOTHING_VOXELS: f64 = 0.6;
+/// Why 0.45: the surface must recover the sub-voxel position of a resolved wall from its
+/// staircase (a flat wall on voxel faces stays where it is for any σ; the steps of a curved wall
+/// need σ near half a voxel to be averaged out) without moving curved walls: the maximum with
+/// the unsmoothed indicator only ever adds pore, about σ²/R on a grain of radius R voxels.
+/// Measured on Zick & Homsy's SC cells at 40 voxels per cell (k on this surface against the
+/// sphere's): σ = 0.45: −0.09 / −0.17 / +0.49 % (c = 0.027 / 0.125 / 0.343); σ = 0.6: +0.8 /
+/// +0.9 / +2.3 %; σ = 1: +3.4 % at c = 0.027. The DEM's walls keep their own smoother surface
+/// (σ = 1, `native::dem::walls`): at σ = 0.45–0.6 the contact normals on a voxelised grain are
+/// off by 20° / 17° against 24° on the raw voxels, too rough for rolling contacts.
+pub const SURFACE_SMOOTHING_VOXELS: f64 = 0.45;
 
 /// The smoothed pore indicator of `mask` (σ = `sigma` image voxels, mirrored at the box faces)
 /// interpolated trilinearly to the voxel centres of a grid `refine` times finer, mapped by `f`.
@@ -87,6 +86,7 @@ fn refined_level<T: Send>(
     mask: &PoreMask,
     refine: usize,
     sigma: f64,
+    keep_voxels: bool,
     f: impl Fn(f64) -> T + Sync,
 ) -> (Dims, Vec<T>) {
     let r = refine.max(1);
@@ -94,6 +94,11 @@ fn refined_level<T: Send>(
     let indicator: Vec<f64> = mask.pore.iter().map(|&p| f64::from(u8::from(p))).collect();
     let smooth = gaussian(&indicator, d, sigma);
     drop(indicator);
+    let binary: Vec<f64> = if keep_voxels {
+        mask.pore.iter().map(|&p| f64::from(u8::from(p))).collect()
+    } else {
+        Vec::new()
+    };
     let fine: Dims = [d[0] * r, d[1] * r, d[2] * r];
     // Per axis: for fine index i, the coarse cell i0 (between centres i0, i0 + 1) and weight.
     let weights: Vec<Vec<(usize, f64)>> = (0..3)
@@ -111,21 +116,29 @@ fn refined_level<T: Send>(
     let mut out: Vec<T> = Vec::with_capacity(volume(fine));
     out.par_extend((0..fine[2]).into_par_iter().flat_map_iter(|k| {
         let (k0, fz) = weights[2][k];
-        let (weights, smooth, f) = (&weights, &smooth, &f);
+        let (weights, smooth, binary, f) = (&weights, &smooth, &binary, &f);
         (0..fine[1] * fine[0]).map(move |n| {
             let (i, j) = (n % fine[0], n / fine[0]);
             let (j0, fy) = weights[1][j];
             let (i0, fx) = weights[0][i];
-            let at = |di: usize, dj: usize, dk: usize| {
-                smooth[linear(d, i0 + di * step(0), j0 + dj * step(1), k0 + dk * step(2))]
+            let trilinear = |field: &[f64]| {
+                let at = |di: usize, dj: usize, dk: usize| {
+                    field[linear(d, i0 + di * step(0), j0 + dj * step(1), k0 + dk * step(2))]
+                };
+                let x0 = at(0, 0, 0) + (at(1, 0, 0) - at(0, 0, 0)) * fx;
+                let x1 = at(0, 1, 0) + (at(1, 1, 0) - at(0, 1, 0)) * fx;
+                let x2 = at(0, 0, 1) + (at(1, 0, 1) - at(0, 0, 1)) * fx;
+                let x3 = at(0, 1, 1) + (at(1, 1, 1) - at(0, 1, 1)) * fx;
+                let y0 = x0 + (x1 - x0) * fy;
+                let y1 = x2 + (x3 - x2) * fy;
+                y0 + (y1 - y0) * fz
             };
-            let x0 = at(0, 0, 0) + (at(1, 0, 0) - at(0, 0, 0)) * fx;
-            let x1 = at(0, 1, 0) + (at(1, 1, 0) - at(0, 1, 0)) * fx;
-            let x2 = at(0, 0, 1) + (at(1, 0, 1) - at(0, 0, 1)) * fx;
-            let x3 = at(0, 1, 1) + (at(1, 1, 1) - at(0, 1, 1)) * fx;
-            let y0 = x0 + (x1 - x0) * fy;
-            let y1 = x2 + (x3 - x2) * fy;
-            f(y0 + (y1 - y0) * fz)
+            let v = trilinear(smooth);
+            f(if binary.is_empty() {
+                v
+            } else {
+                v.max(trilinear(binary))
+            })
         })
     }));
     (fine, out)
@@ -141,15 +154,23 @@ fn refined_level<T: Send>(
 /// Why: particles of a radius near the voxel size rest against the steps of a voxelised surface
 /// (ledges one voxel high) that a real grain does not have; see `native::dem::walls`.
 pub fn smoothed_refinement(mask: &PoreMask, refine: usize, sigma: f64) -> PoreMask {
-    let (fine, pore) = refined_level(mask, refine, sigma, |v| v > 0.5);
+    let (fine, pore) = refined_level(mask, refine, sigma, false, |v| v > 0.5);
     PoreMask::new(fine, mask.voxel_size / refine.max(1) as f64, pore)
 }
 
-/// [`smoothed_refinement`] with the smoothed indicator kept at every fine voxel centre
-/// ([`PoreMask::surface`]): the flow solver reads where the ½-level set crosses each link
-/// between a fluid face and a wall from it.
+/// The flow's pore surface on a grid `refine` times finer, with its level kept at every fine
+/// voxel centre ([`PoreMask::surface`]: the flow solver reads where the ½-level set crosses
+/// each link between a fluid face and a wall from it). The level is the larger of the smoothed
+/// indicator (σ = `sigma`) and the unsmoothed one, both interpolated trilinearly: the smoothed
+/// surface where it lies outside the voxels' own (chamfered) surface, the voxels' where the
+/// smoothing would pull the wall inside them. The Gaussian alone shrinks what is thin: a
+/// one-voxel square duct has indicator 0.54 at its axis at σ = 0.45, a surface 0.2 voxel
+/// across, where the image says only that the duct is about a voxel wide; with the maximum a
+/// one-voxel gap keeps its voxel walls (the unsmoothed interpolant crosses ½ on the voxel
+/// face), and the pore space is never less than the image's pore voxels, so its connectivity
+/// is the image's.
 pub fn smoothed_surface(mask: &PoreMask, refine: usize, sigma: f64) -> PoreMask {
-    let (fine, both) = refined_level(mask, refine, sigma, |v| (v > 0.5, v as f32));
+    let (fine, both) = refined_level(mask, refine, sigma, true, |v| (v > 0.5, v as f32));
     let (pore, level) = both.into_iter().unzip();
     PoreMask::new(fine, mask.voxel_size / refine.max(1) as f64, pore).with_surface(level)
 }

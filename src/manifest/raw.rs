@@ -197,6 +197,17 @@ pub enum FlowMeshName {
     Gmsh,
 }
 
+/// The pore surface the flow sees.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SurfaceName {
+    /// The smoothed surface (`image::smooth::SURFACE_SMOOTHING_VOXELS`), walls inside the voxels.
+    #[default]
+    Smoothed,
+    /// The voxel faces of the binary image.
+    Staircase,
+}
+
 /// The native solver's no-slip closure at the walls.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema, Default)]
 #[serde(rename_all = "snake_case")]
@@ -312,6 +323,13 @@ pub struct FlowSection {
     /// The native solver's no-slip closure: local_duct (default) or linear.
     #[serde(default)]
     pub wall_closure: WallClosureName,
+    /// The pore surface the flow is solved in: `smoothed` (default: the ½-level set of the
+    /// larger of the pore indicator smoothed by a Gaussian of 0.45 voxel and the unsmoothed one,
+    /// `image::smooth::smoothed_surface`; the native solver places its walls on it inside the
+    /// voxels, OpenFOAM's voxel mesh is its staircase at the flow grid) or `staircase` (the
+    /// binary image's voxel faces).
+    #[serde(default)]
+    pub surface: SurfaceName,
     /// Probe sub-volumes on which k's discretisation error is estimated (each solved at refine
     /// r, 2r and 3r; 0 = no estimate). Default 3.
     #[serde(default = "default_resolution_probes")]
@@ -387,6 +405,7 @@ impl Default for FlowSection {
             mesh: FlowMeshName::default(),
             refine: default_refine(),
             wall_closure: WallClosureName::default(),
+            surface: SurfaceName::default(),
             resolution_probes: default_resolution_probes(),
             resolution_tolerance: default_resolution_tolerance(),
         }

@@ -9,8 +9,8 @@ use crate::image::read::ReadOptions;
 use crate::image::segment::Segmentation;
 use crate::native::stokes::WallClosure;
 use crate::pipeline::plan::{
-    FlowDrive, FlowFieldKind, FlowMeshKind, FlowPlan, FlowSolverKind, ImagePlan, OutputPlan, Plan,
-    SideCondition, VtkCompression,
+    FlowDrive, FlowFieldKind, FlowMeshKind, FlowPlan, FlowSolverKind, FlowSurface, ImagePlan,
+    OutputPlan, Plan, SideCondition, VtkCompression,
 };
 use std::path::{Path, PathBuf};
 
@@ -298,6 +298,10 @@ fn validate_flow(flow: &FlowSection, base: &Path) -> Result<FlowPlan, String> {
         wall_closure: match flow.wall_closure {
             WallClosureName::LocalDuct => WallClosure::LocalDuct,
             WallClosureName::Linear => WallClosure::Linear,
+        },
+        surface: match flow.surface {
+            SurfaceName::Smoothed => FlowSurface::Smoothed,
+            SurfaceName::Staircase => FlowSurface::Staircase,
         },
         resolution_probes: flow.resolution_probes,
         resolution_tolerance: flow.resolution_tolerance,

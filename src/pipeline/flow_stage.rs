@@ -1,7 +1,7 @@
 //! Stage 2: the clean-bed flow along each requested axis, with the native Stokes solver or
 //! OpenFOAM's simpleFoam on the voxel hex mesh; both give the same [`FlowOutcome`].
 
-use super::plan::{FlowDrive, FlowMeshKind, FlowPlan, FlowSolverKind, SideCondition};
+use super::plan::{FlowDrive, FlowMeshKind, FlowPlan, FlowSolverKind, FlowSurface, SideCondition};
 use super::resolution::{NoEstimate, ResolutionEstimate};
 use crate::coupling::openfoam::{solve_case, FoamSolve};
 use crate::foam::case::CaseSpec;
@@ -9,6 +9,7 @@ use crate::foam::run::{CheckMeshSummary, Openfoam};
 use crate::foam::tet_case::{MeshRoute, TetMesh};
 use crate::geom::Axis;
 use crate::image::resample::upsample_mask;
+use crate::image::smooth::{smoothed_surface, SURFACE_SMOOTHING_VOXELS};
 use crate::image::voxel::PoreMask;
 use crate::mesh::surface::SurfaceCheck;
 use crate::mesh::voxel_hex;
@@ -164,14 +165,24 @@ pub fn stokes_params(flow: &FlowPlan, axis: Axis) -> StokesParams {
     }
 }
 
-/// The grid the flow is solved on: `fluid` itself, or with flow.refine r > 1 every voxel split
-/// into r³ cells of edge voxel/r. Upsampling keeps face connectivity, so the percolating
-/// cluster of the fine grid is the fine grid of the percolating cluster.
+/// The grid the flow is solved on, at flow.refine r (cells of edge voxel/r), in the pore
+/// surface of flow.surface: the smoothed surface ([`smoothed_surface`], the mask of the fine
+/// cell centres inside it with the level kept for the native solver's sub-voxel walls), or the
+/// staircase (`fluid` itself, every voxel split into r³ cells: upsampling keeps face
+/// connectivity, so the percolating cluster of the fine grid is the fine grid of the
+/// percolating cluster).
 pub fn flow_grid<'a>(fluid: &'a PoreMask, flow: &FlowPlan) -> Cow<'a, PoreMask> {
-    if flow.refine > 1 {
-        Cow::Owned(upsample_mask(fluid, flow.refine))
-    } else {
-        Cow::Borrowed(fluid)
+    surface_grid(fluid, flow.surface, flow.refine)
+}
+
+/// `fluid` on a grid `refine` times finer in `surface` (see [`flow_grid`]).
+pub fn surface_grid(fluid: &PoreMask, surface: FlowSurface, refine: usize) -> Cow<'_, PoreMask> {
+    match surface {
+        FlowSurface::Smoothed => {
+            Cow::Owned(smoothed_surface(fluid, refine, SURFACE_SMOOTHING_VOXELS))
+        }
+        FlowSurface::Staircase if refine > 1 => Cow::Owned(upsample_mask(fluid, refine)),
+        FlowSurface::Staircase => Cow::Borrowed(fluid),
     }
 }
 
@@ -327,17 +338,31 @@ fn solve_openfoam(
             ));
         }
     };
+    // the voxel mesh of the smoothed surface is its staircase at the flow grid: the fine mask,
+    // meshed one hex per fine voxel
+    let (mesh_of, spec) = match (flow.mesh, flow.surface) {
+        (FlowMeshKind::Voxel, FlowSurface::Smoothed) => (
+            PoreMask {
+                surface: None,
+                ..smoothed_surface(fluid, flow.refine, SURFACE_SMOOTHING_VOXELS)
+            },
+            CaseSpec { refine: 1, ..spec },
+        ),
+        _ => (fluid.clone(), spec),
+    };
     let solve = solve_case(
         &foam,
         &dir,
-        fluid,
+        &mesh_of,
         &spec,
         None,
         Some(&mut progress),
         &format!("flow (OpenFOAM, axis {axis})"),
     )?;
     stage.finish();
-    Ok(outcome_of_openfoam(&solve))
+    let mut outcome = outcome_of_openfoam(&solve);
+    outcome.summary.refine = flow.refine;
+    Ok(outcome)
 }
 
 /// The run's flow outputs of one OpenFOAM solve.

@@ -5,7 +5,7 @@
 use super::checkpoint::CheckpointOptions;
 use super::flow_stage::{
     openfoam_case_dir, openfoam_setup, outcome_of_native, outcome_of_openfoam, stokes_params,
-    FlowOutcome,
+    surface_grid, FlowOutcome,
 };
 use super::output::{write_atomic, write_json};
 use super::particle_frames::FrameWriter;
@@ -143,17 +143,20 @@ pub fn run_particles(
             ))
         }
     };
+    // The pore space the flow is solved in (flow.surface at the image grid); the particles'
+    // walls are the same surface, refined (`wall_mask`).
+    let flow_space = surface_grid(fluid, flow_plan.surface, 1);
     let stage = Stage::start(&format!("clean-bed flow along {axis}"));
-    let flow = flow_solver.solve(fluid)?;
+    let flow = flow_solver.solve(&flow_space)?;
     stage.finish();
 
     let k0 = flow.permeability();
-    let length = fluid.dims[axis.index()] as f64 * fluid.voxel_size;
-    let porosity = fluid.porosity();
+    let length = flow_space.dims[axis.index()] as f64 * fluid.voxel_size;
+    let porosity = flow_space.porosity();
     let pore_volume_time = porosity * length / particles.darcy_velocity;
     let duration = particles.pore_volumes * pore_volume_time;
     let cross_section =
-        fluid.dims.iter().product::<usize>() as f64 * fluid.voxel_size.powi(3) / length;
+        flow_space.dims.iter().product::<usize>() as f64 * flow_space.voxel_size.powi(3) / length;
     let sample = SampleInfo {
         name: name.to_string(),
         axis,
@@ -190,7 +193,7 @@ pub fn run_particles(
     let solver: &mut dyn ParticleSolver = match particles.solver {
         ParticleSolverKind::Native => native.insert(NativeParticles::new(
             dem.clone(),
-            fluid,
+            &flow_space,
             flow.as_ref(),
             axis,
             particles.concentration,
@@ -212,7 +215,7 @@ pub fn run_particles(
             external.insert(
                 LiggghtsParticles::new(
                     dem.clone(),
-                    fluid,
+                    &flow_space,
                     flow.as_ref(),
                     Some((axis, particles.concentration)),
                     &setup,
@@ -242,7 +245,7 @@ pub fn run_particles(
     let mut rows: Vec<IntervalRecord> = state.intervals.clone();
     let mut record_error = None;
     let run = run_loop_from(
-        fluid,
+        &flow_space,
         &walls,
         &schedule,
         flow_solver,

@@ -5,6 +5,7 @@
 use crate::geom::Axis;
 use crate::image::read::ReadOptions;
 use crate::image::segment::Segmentation;
+use serde::Serialize;
 use std::path::PathBuf;
 
 /// Everything a run needs, checked.
@@ -99,6 +100,26 @@ pub struct ImagePlan {
     pub downsample: usize,
 }
 
+/// The pore surface a flow is solved in (`flow.surface`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FlowSurface {
+    /// The ½-level set of the Gaussian-smoothed pore indicator
+    /// (`image::smooth::SURFACE_SMOOTHING_VOXELS`).
+    Smoothed,
+    /// The binary image's voxel faces.
+    Staircase,
+}
+
+impl FlowSurface {
+    pub fn name(self) -> &'static str {
+        match self {
+            FlowSurface::Smoothed => "smoothed",
+            FlowSurface::Staircase => "staircase",
+        }
+    }
+}
+
 /// Which flow solver.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FlowSolverKind {
@@ -149,6 +170,8 @@ pub struct FlowPlan {
     pub refine: usize,
     /// The native solver's no-slip closure at the walls.
     pub wall_closure: crate::native::stokes::WallClosure,
+    /// The pore surface of the flow.
+    pub surface: FlowSurface,
     /// Probe sub-volumes for the discretisation-error estimate (0: none).
     pub resolution_probes: usize,
     /// `run` warns when the estimated relative discretisation error of k exceeds this.

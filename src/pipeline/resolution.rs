@@ -23,10 +23,10 @@
 //! 1.22 (refine 2, 3, 4), SC c = 0.125 at 40³ 1.16 (refine 1, 2, 4), a stepped 2 × 2 duct 1.36
 //! (refine 2, 4, 8).
 
-use super::flow_stage::stokes_params;
+use super::flow_stage::{stokes_params, surface_grid};
 use super::plan::{FlowMeshKind, FlowPlan, FlowSolverKind, SideCondition};
 use crate::geom::Axis;
-use crate::image::resample::{crop_mask, upsample_mask};
+use crate::image::resample::crop_mask;
 use crate::image::voxel::PoreMask;
 use crate::native::stokes::{self, Sides, StokesError, WallClosure};
 use serde::Serialize;
@@ -110,14 +110,8 @@ fn probe_k(
         SideCondition::Symmetry => Sides::Symmetry,
         _ => Sides::Wall,
     };
-    let fine;
-    let m = if refine > 1 {
-        fine = upsample_mask(mask, refine);
-        &fine
-    } else {
-        mask
-    };
-    let f = stokes::solve(m, &p, None, &mut |_| {})?;
+    let m = surface_grid(mask, flow.surface, refine);
+    let f = stokes::solve(&m, &p, None, &mut |_| {})?;
     if !f.converged {
         return Err(StokesError::InvalidInput(format!(
             "probe not converged after {} iterations",

@@ -242,17 +242,24 @@ fn hard_stagnant_dead_end_pockets() {
     let bottom = pocket(30.0, 9.0);
     eprintln!("channel {channel:.3e}, pocket middle {mid:.3e}, bottom {bottom:.3e} m/s");
     assert!(mid < 0.05 * channel && bottom < 0.01 * channel);
-    let r = run_case("dead-ends", &["coupling.pore_volumes=1"]);
-    let in_pockets = r
+    // The manifest's own 2 PV: settling into the pockets takes about one pore volume (1 PV held
+    // one particle there on the voxel staircase, none on the smoothed surface; 2 PV: eight).
+    let r = run_case("dead-ends", &[]);
+    let in_pockets: Vec<_> = r
         .retained()
         .filter(|e| e.position.unwrap()[2] < 16.0 * h)
-        .count();
-    eprintln!("retained {}, in pockets {in_pockets}", r.count("retained"));
-    assert!(in_pockets >= 1);
-    assert!(r
-        .retained()
-        .filter(|e| e.position.unwrap()[2] < 16.0 * h)
-        .all(|e| e.mechanism == "deposition"));
+        .collect();
+    eprintln!(
+        "retained {}, in pockets {}",
+        r.count("retained"),
+        in_pockets.len()
+    );
+    // come to rest on the pocket floor (deposition), or on a particle resting there, which
+    // the classifier counts as held by another particle (bridging)
+    assert!(in_pockets.iter().any(|e| e.mechanism == "deposition"));
+    assert!(in_pockets
+        .iter()
+        .all(|e| e.mechanism == "deposition" || e.mechanism == "bridging"));
 }
 
 #[test]

@@ -24,7 +24,7 @@ image:
   crop: {{ origin: [0, 0, 0], size: [48, 48, 48] }}
 flow: {{ solver: native, axis: x, pressure_drop: 1 Pa }}
 particles: {{ diameter: 14 um, concentration: 5 % }}
-coupling: {{ darcy_velocity: 1 mm/s, pore_volumes: 1, flow_update: 0.0002 }}
+coupling: {{ darcy_velocity: 1 mm/s, pore_volumes: 1.5, flow_update: 0.0002 }}
 ",
         pack.display()
     )

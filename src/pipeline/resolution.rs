@@ -7,7 +7,9 @@
 //!
 //! 1. with the run's own discretisation (its wall closure and refine r),
 //! 2. with the linear (ghost-value) closure at refine r, 2r and 3r, and
-//! 3. the refined levels extrapolated to the converged k of the same staircase geometry: the
+//! 3. the refined levels extrapolated to the converged k of the same geometry (the run's
+//!    `flow.surface`, resampled at each level: the smoothed surface with its walls inside the
+//!    cells, or the staircase upsampled): the
 //!    order p from the three levels ((k_r − k_2r)/(k_2r − k_3r) = (1 − 2^−p)/(2^−p − 3^−p)),
 //!    then k∞ = k_3r − (k_2r − k_3r) / ((3/2)^p − 1). Where the three levels do not converge
 //!    monotonically, p = `ORDER`.
@@ -49,7 +51,7 @@ pub struct Probe {
     pub k_linear_m2: [f64; 3],
     /// The convergence order fitted to the three levels (or `ORDER`).
     pub order: f64,
-    /// The converged k of the probe's staircase, extrapolated, m².
+    /// The converged k of the probe's geometry, extrapolated, m².
     pub k_converged_m2: f64,
     /// k_run / k_converged − 1.
     pub relative_error: f64,

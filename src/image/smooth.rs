@@ -74,8 +74,9 @@ pub fn gaussian(values: &[f64], dims: [usize; 3], sigma: f64) -> Vec<f64> {
 /// need σ near half a voxel to be averaged out) without moving curved walls: the maximum with
 /// the unsmoothed indicator only ever adds pore, about σ²/R on a grain of radius R voxels.
 /// Measured on Zick & Homsy's SC cells at 40 voxels per cell (k on this surface against the
-/// sphere's): σ = 0.45: −0.09 / −0.17 / +0.49 % (c = 0.027 / 0.125 / 0.343); σ = 0.6: +0.8 /
-/// +0.9 / +2.3 %; σ = 1: +3.4 % at c = 0.027. The DEM's walls keep their own smoother surface
+/// sphere's, with the interpolated maximum before both fields were kept): σ = 0.45: −0.09 /
+/// −0.17 / +0.49 % (c = 0.027 / 0.125 / 0.343); σ = 0.6: +0.8 / +0.9 / +2.3 %; σ = 1: +3.4 % at
+/// c = 0.027. With both fields kept, σ = 0.45: −0.53 / −0.70 / −0.48 %. The DEM's walls keep their own smoother surface
 /// (σ = 1, `native::dem::walls`): at σ = 0.45–0.6 the contact normals on a voxelised grain are
 /// off by 20° / 17° against 24° on the raw voxels, too rough for rolling contacts.
 pub const SURFACE_SMOOTHING_VOXELS: f64 = 0.45;
@@ -86,19 +87,14 @@ fn refined_level<T: Send>(
     mask: &PoreMask,
     refine: usize,
     sigma: f64,
-    keep_voxels: bool,
-    f: impl Fn(f64) -> T + Sync,
+    f: impl Fn(f64, f64) -> T + Sync,
 ) -> (Dims, Vec<T>) {
     let r = refine.max(1);
     let d = mask.dims;
     let indicator: Vec<f64> = mask.pore.iter().map(|&p| f64::from(u8::from(p))).collect();
     let smooth = gaussian(&indicator, d, sigma);
     drop(indicator);
-    let binary: Vec<f64> = if keep_voxels {
-        mask.pore.iter().map(|&p| f64::from(u8::from(p))).collect()
-    } else {
-        Vec::new()
-    };
+    let binary = |l: usize| f64::from(u8::from(mask.pore[l]));
     let fine: Dims = [d[0] * r, d[1] * r, d[2] * r];
     // Per axis: for fine index i, the coarse cell i0 (between centres i0, i0 + 1) and weight.
     let weights: Vec<Vec<(usize, f64)>> = (0..3)
@@ -121,9 +117,14 @@ fn refined_level<T: Send>(
             let (i, j) = (n % fine[0], n / fine[0]);
             let (j0, fy) = weights[1][j];
             let (i0, fx) = weights[0][i];
-            let trilinear = |field: &[f64]| {
+            let trilinear = |field: &dyn Fn(usize) -> f64| {
                 let at = |di: usize, dj: usize, dk: usize| {
-                    field[linear(d, i0 + di * step(0), j0 + dj * step(1), k0 + dk * step(2))]
+                    field(linear(
+                        d,
+                        i0 + di * step(0),
+                        j0 + dj * step(1),
+                        k0 + dk * step(2),
+                    ))
                 };
                 let x0 = at(0, 0, 0) + (at(1, 0, 0) - at(0, 0, 0)) * fx;
                 let x1 = at(0, 1, 0) + (at(1, 1, 0) - at(0, 1, 0)) * fx;
@@ -133,12 +134,7 @@ fn refined_level<T: Send>(
                 let y1 = x2 + (x3 - x2) * fy;
                 y0 + (y1 - y0) * fz
             };
-            let v = trilinear(smooth);
-            f(if binary.is_empty() {
-                v
-            } else {
-                v.max(trilinear(binary))
-            })
+            f(trilinear(&|l| smooth[l]), trilinear(binary))
         })
     }));
     (fine, out)
@@ -154,7 +150,7 @@ fn refined_level<T: Send>(
 /// Why: particles of a radius near the voxel size rest against the steps of a voxelised surface
 /// (ledges one voxel high) that a real grain does not have; see `native::dem::walls`.
 pub fn smoothed_refinement(mask: &PoreMask, refine: usize, sigma: f64) -> PoreMask {
-    let (fine, pore) = refined_level(mask, refine, sigma, false, |v| v > 0.5);
+    let (fine, pore) = refined_level(mask, refine, sigma, |v, _| v > 0.5);
     PoreMask::new(fine, mask.voxel_size / refine.max(1) as f64, pore)
 }
 
@@ -163,16 +159,27 @@ pub fn smoothed_refinement(mask: &PoreMask, refine: usize, sigma: f64) -> PoreMa
 /// each link between a fluid face and a wall from it). The level is the larger of the smoothed
 /// indicator (σ = `sigma`) and the unsmoothed one, both interpolated trilinearly: the smoothed
 /// surface where it lies outside the voxels' own (chamfered) surface, the voxels' where the
-/// smoothing would pull the wall inside them. The Gaussian alone shrinks what is thin: a
+/// smoothing would pull the wall inside them. Both fields are kept: the largest of two linear
+/// functions along a link is not the linear interpolant of the largest values. The Gaussian alone shrinks what is thin: a
 /// one-voxel square duct has indicator 0.54 at its axis at σ = 0.45, a surface 0.2 voxel
 /// across, where the image says only that the duct is about a voxel wide; with the maximum a
 /// one-voxel gap keeps its voxel walls (the unsmoothed interpolant crosses ½ on the voxel
 /// face), and the pore space is never less than the image's pore voxels, so its connectivity
 /// is the image's.
 pub fn smoothed_surface(mask: &PoreMask, refine: usize, sigma: f64) -> PoreMask {
-    let (fine, both) = refined_level(mask, refine, sigma, true, |v| (v > 0.5, v as f32));
-    let (pore, level) = both.into_iter().unzip();
-    PoreMask::new(fine, mask.voxel_size / refine.max(1) as f64, pore).with_surface(level)
+    let (fine, all) = refined_level(mask, refine, sigma, |v, b| {
+        (v.max(b) > 0.5, v as f32, b as f32)
+    });
+    let mut pore = Vec::with_capacity(all.len());
+    let mut smoothed = Vec::with_capacity(all.len());
+    let mut voxels = Vec::with_capacity(all.len());
+    for (p, v, b) in all {
+        pore.push(p);
+        smoothed.push(v);
+        voxels.push(b);
+    }
+    PoreMask::new(fine, mask.voxel_size / refine.max(1) as f64, pore)
+        .with_surface(vec![smoothed, voxels])
 }
 
 #[cfg(test)]

@@ -72,12 +72,13 @@ pub struct PoreMask {
     /// Voxel edge length, m.
     pub voxel_size: f64,
     pub pore: Vec<bool>,
-    /// Where the pore surface lies inside the voxels, when known: the Gaussian-smoothed pore
-    /// indicator at every voxel centre (x fastest, as `pore`), whose trilinear interpolant's
-    /// ½-level set is the pore surface (`image::smooth::smoothed_surface`). `None`: the surface
-    /// is the voxel staircase. The flow solver places its no-slip walls on it; voxels made solid
-    /// later (clogging) are staircase walls whatever this says.
-    pub surface: Option<Arc<Vec<f32>>>,
+    /// Where the pore surface lies inside the voxels, when known: one or more level fields at
+    /// every voxel centre (each x fastest, as `pore`); the pore is where the largest of their
+    /// trilinear interpolants exceeds ½ (`image::smooth::smoothed_surface`: the smoothed and the
+    /// unsmoothed pore indicator). `None`: the surface is the voxel staircase. The flow solver
+    /// places its no-slip walls on it; voxels made solid later (clogging) are staircase walls
+    /// whatever this says.
+    pub surface: Option<Arc<Vec<Vec<f32>>>>,
 }
 
 impl PoreMask {
@@ -91,10 +92,11 @@ impl PoreMask {
         }
     }
 
-    /// The same mask with the sub-voxel surface `level` (one value per voxel) attached.
-    pub fn with_surface(mut self, level: Vec<f32>) -> Self {
-        debug_assert_eq!(level.len(), self.pore.len());
-        self.surface = Some(Arc::new(level));
+    /// The same mask with the sub-voxel surface of the level fields `levels` (one value per
+    /// voxel each) attached.
+    pub fn with_surface(mut self, levels: Vec<Vec<f32>>) -> Self {
+        debug_assert!(levels.iter().all(|l| l.len() == self.pore.len()));
+        self.surface = Some(Arc::new(levels));
         self
     }
 

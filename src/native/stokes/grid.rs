@@ -379,7 +379,7 @@ impl Grid {
         let surface = mask
             .surface
             .as_deref()
-            .map(|level| SurfaceLinks::new(level, dims, periodic));
+            .map(|levels| SurfaceLinks::new(levels, dims, periodic));
         let cell_coord = |i: usize| coord[i].map(usize::from);
         let closure = Closure {
             nbr: &nbr,

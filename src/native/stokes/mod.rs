@@ -435,14 +435,19 @@ fn pad(mask: &PoreMask, axis: usize, b: usize) -> PoreMask {
     let nv = dims[0] * dims[1] * dims[2];
     let mut pore = vec![true; nv];
     // the buffer slices are fully fluid: indicator 1
-    let mut level = mask.surface.as_ref().map(|_| vec![1.0f32; nv]);
+    let mut level = mask
+        .surface
+        .as_ref()
+        .map(|fields| vec![vec![1.0f32; nv]; fields.len()]);
     for l in 0..mask.pore.len() {
         let mut p = unlinear(mask.dims, l);
         p[axis] += b;
         let at = linear(dims, p[0], p[1], p[2]);
         pore[at] = mask.pore[l];
         if let (Some(out), Some(src)) = (level.as_mut(), mask.surface.as_ref()) {
-            out[at] = src[l];
+            for (o, s) in out.iter_mut().zip(src.iter()) {
+                o[at] = s[l];
+            }
         }
     }
     let padded = PoreMask::new(dims, mask.voxel_size, pore);

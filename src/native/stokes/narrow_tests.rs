@@ -121,7 +121,7 @@ pub(crate) fn exact_surface(dims: Dims, distance: impl Fn([f64; 3]) -> f64) -> P
         }
     }
     let pore = level.iter().map(|&v| v > 0.5).collect();
-    PoreMask::new(dims, 1.0, pore).with_surface(level)
+    PoreMask::new(dims, 1.0, pore).with_surface(vec![level])
 }
 
 /// Plane channels whose walls are not on voxel faces (0.3 voxel inside the first cell, 0.2

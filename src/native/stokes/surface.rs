@@ -1,11 +1,13 @@
 //! Where the pore surface crosses the links between wall-adjacent faces and their walls.
 //!
 //! With a sub-voxel surface ([`PoreMask::surface`](crate::image::voxel::PoreMask)), the no-slip
-//! wall of a face is not half a voxel away (the staircase) but where the ½-level set of the
-//! trilinearly interpolated smoothed indicator φ crosses the link from the face centre to the
-//! neighbouring face position. Along that link φ is linear (it runs along a grid line of the
-//! interpolant at a fixed fraction of the other two), so the crossing
-//! θ = (φ_f − ½)/(φ_f − φ_n), in cells, is exact for that surface.
+//! wall of a face is not half a voxel away (the staircase) but where the surface crosses the
+//! link from the face centre to the neighbouring face position. The pore is where the largest
+//! of the level fields' trilinear interpolants exceeds ½. Along the link each interpolant is
+//! linear (the link runs along a grid line of it at a fixed fraction of the other two), so each
+//! field crosses at θ = (φ_f − ½)/(φ_f − φ_n) cells, and the largest of them crosses last: the
+//! wall is at the largest θ (a field already below ½ at the face does not count; one still
+//! above ½ at the neighbour means the pore goes on past the link).
 //!
 //! Where the mask and the level disagree (a voxel made solid by clogging, a pore voxel the
 //! level calls solid) there is no crossing on the link and the caller keeps the staircase wall.
@@ -18,15 +20,15 @@ pub(crate) const THETA_MIN: f64 = 0.05;
 
 /// The smoothed indicator on the mask's voxel grid and how its box continues.
 pub(crate) struct SurfaceLinks<'a> {
-    level: &'a [f32],
+    levels: &'a [Vec<f32>],
     dims: Dims,
     periodic: [bool; 3],
 }
 
 impl<'a> SurfaceLinks<'a> {
-    pub fn new(level: &'a [f32], dims: Dims, periodic: [bool; 3]) -> Self {
+    pub fn new(levels: &'a [Vec<f32>], dims: Dims, periodic: [bool; 3]) -> Self {
         SurfaceLinks {
-            level,
+            levels,
             dims,
             periodic,
         }
@@ -35,7 +37,7 @@ impl<'a> SurfaceLinks<'a> {
     /// φ at voxel `p` (may lie one step outside the box: wrapped on a periodic direction,
     /// else the mirror image, which for one step is the face voxel itself, as the smoothing
     /// mirrored the field there).
-    fn at(&self, p: [isize; 3]) -> f64 {
+    fn at(&self, level: &[f32], p: [isize; 3]) -> f64 {
         let mut q = [0usize; 3];
         for t in 0..3 {
             let n = self.dims[t] as isize;
@@ -45,7 +47,7 @@ impl<'a> SurfaceLinks<'a> {
                 p[t].clamp(0, n - 1) as usize
             };
         }
-        f64::from(self.level[linear(self.dims, q[0], q[1], q[2])])
+        f64::from(level[linear(self.dims, q[0], q[1], q[2])])
     }
 
     /// Distance (cells, in [`THETA_MIN`], 1]) from the face of component `c` of cell `cc`
@@ -60,12 +62,20 @@ impl<'a> SurfaceLinks<'a> {
         let (mut q, mut qb) = (p, back);
         q[t] += s;
         qb[t] += s;
-        let face = 0.5 * (self.at(p) + self.at(back));
-        let next = 0.5 * (self.at(q) + self.at(qb));
-        if face <= 0.5 || next >= 0.5 {
-            return None;
+        let mut theta: Option<f64> = None;
+        for level in self.levels {
+            let face = 0.5 * (self.at(level, p) + self.at(level, back));
+            let next = 0.5 * (self.at(level, q) + self.at(level, qb));
+            if face <= 0.5 {
+                continue;
+            }
+            if next >= 0.5 {
+                return None;
+            }
+            let t = (face - 0.5) / (face - next);
+            theta = Some(theta.map_or(t, |m: f64| m.max(t)));
         }
-        Some(((face - 0.5) / (face - next)).clamp(THETA_MIN, 1.0))
+        theta.map(|t| t.clamp(THETA_MIN, 1.0))
     }
 }
 
@@ -80,7 +90,8 @@ mod tests {
         let dims = [2, 4, 1];
         // y-profile 0.9, 0.7, 0.3, 0.1 (symmetric about the face at y = 2)
         let level: Vec<f32> = [0.9f32, 0.9, 0.7, 0.7, 0.3, 0.3, 0.1, 0.1].to_vec();
-        let s = SurfaceLinks::new(&level, dims, [false; 3]);
+        let levels = vec![level];
+        let s = SurfaceLinks::new(&levels, dims, [false; 3]);
         // x-face of cell (1, 1): towards +y the neighbour face at y = 2 has φ = 0.3
         assert!((s.theta([1, 1, 0], 0, 3).unwrap() - 0.5).abs() < 1e-7);
         assert!(s.theta([1, 1, 0], 0, 2).is_none());

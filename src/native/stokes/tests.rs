@@ -464,7 +464,7 @@ fn progress_is_reported_and_deterministic() {
 /// link, sub-voxel local-duct closure): within 1 % at N = 40 voxels per cell and within 3 % at
 /// N = 24 (measured: −0.80 / −0.64 / −0.31 % at 40, +0.47 / −0.83 / +0.46 % at 24). The same
 /// cells on the smoothed surface of their binary image (`image::smooth::smoothed_surface`, what a
-/// run of a segmented image gets) at N = 40: within 1 % (measured −0.09 / −0.17 / +0.49 %).
+/// run of a segmented image gets) at N = 40: within 1 % (measured −0.53 / −0.70 / −0.48 %).
 fn sc_surface(n: usize, c: f64, kk: f64, tol: f64) {
     use crate::image::smooth::{smoothed_surface, SURFACE_SMOOTHING_VOXELS};
     let (staircase, a) = sc_cell(n, c);

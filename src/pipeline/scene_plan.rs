@@ -1,9 +1,11 @@
 //! `poretrap plan`: the physics a scene needs, each choice with the number behind it.
 
+use super::plan::FlowSurface;
 use super::plan::Plan;
 use crate::geom::Axis;
 use crate::image::pore_size::{pore_size_distribution, PoreSizeOptions};
 use crate::image::pore_space::{PoreSpace, PoreSpaceSummary};
+use crate::image::smooth::SURFACE_SMOOTHING_VOXELS;
 use crate::native::dem::{scene_numbers, Choice, SceneInputs, SceneNumbers};
 use crate::native::stokes::WallClosure;
 use anyhow::{Context, Result};
@@ -66,6 +68,13 @@ fn throat_resolution(plan: &Plan, summary: &PoreSpaceSummary) -> Vec<ThroatResol
             let n = d.map(|d| d / cell);
             let note = match (n, plan.flow.wall_closure) {
                 (None, _) => "does not percolate".to_string(),
+                (Some(n), WallClosure::LocalDuct)
+                    if plan.flow.surface == FlowSurface::Smoothed =>
+                {
+                    format!(
+                        "smoothed surface (sigma {SURFACE_SMOOTHING_VOXELS} voxel), walls inside the voxels, plane-gap coefficients: {n:.1}-cell throats within a few per cent of the same surface refined (Berea 40^3 at 3.9 cells: +2.7 % against refine 4); run reports its own estimate"
+                    )
+                }
                 (Some(n), WallClosure::LocalDuct) => format!(
                     "local-duct wall closure: a straight throat is exact at any width; steps and turns of {n:.1}-cell throats leave a few per cent (Berea 40^3 at 3.9 cells: +3 %); run reports its own estimate"
                 ),

@@ -275,7 +275,10 @@ fn plan_without_particles_reports_the_throat_resolution() {
         (n - d / 0.5e-6).abs() < 1e-9,
         "{n} cells for {d} m at refine 2"
     );
-    assert!(t["note"].as_str().unwrap().contains("local-duct"), "{t}");
+    assert!(
+        t["note"].as_str().unwrap().contains("smoothed surface"),
+        "{t}"
+    );
     assert!(v["choices"].as_array().unwrap().is_empty());
     assert!(v.get("numbers").is_none());
 }

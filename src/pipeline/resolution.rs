@@ -26,7 +26,7 @@
 //! (refine 2, 4, 8).
 
 use super::flow_stage::{stokes_params, surface_grid};
-use super::plan::{FlowMeshKind, FlowPlan, FlowSolverKind, SideCondition};
+use super::plan::{FlowMeshKind, FlowPlan, FlowSolverKind, FlowSurface, SideCondition};
 use crate::geom::Axis;
 use crate::image::resample::crop_mask;
 use crate::image::voxel::PoreMask;
@@ -104,6 +104,7 @@ fn probe_k(
     axis: Axis,
     closure: WallClosure,
     refine: usize,
+    walls_inside_voxels: bool,
 ) -> Result<f64, StokesError> {
     let mut p = stokes_params(flow, axis);
     p.wall_closure = closure;
@@ -112,7 +113,11 @@ fn probe_k(
         SideCondition::Symmetry => Sides::Symmetry,
         _ => Sides::Wall,
     };
-    let m = surface_grid(mask, flow.surface, refine);
+    let mut m = surface_grid(mask, flow.surface, refine).into_owned();
+    if !walls_inside_voxels {
+        // the surface's staircase on this grid, as OpenFOAM's voxel mesh has it
+        m.surface = None;
+    }
     let f = stokes::solve(&m, &p, None, &mut |_| {})?;
     if !f.converged {
         return Err(StokesError::InvalidInput(format!(
@@ -192,15 +197,21 @@ pub fn estimate(
         };
         let solved = (|| -> Result<Probe, StokesError> {
             let lin = [
-                probe_k(&cube, flow, axis, WallClosure::Linear, r)?,
-                probe_k(&cube, flow, axis, WallClosure::Linear, 2 * r)?,
-                probe_k(&cube, flow, axis, WallClosure::Linear, 3 * r)?,
+                probe_k(&cube, flow, axis, WallClosure::Linear, r, true)?,
+                probe_k(&cube, flow, axis, WallClosure::Linear, 2 * r, true)?,
+                probe_k(&cube, flow, axis, WallClosure::Linear, 3 * r, true)?,
             ];
             let order = fitted_order(lin).unwrap_or(ORDER);
-            let k_run = if run_closure == WallClosure::Linear {
+            // OpenFOAM's voxel mesh has no walls inside the cells: on the smoothed surface its
+            // discretisation is the surface's staircase at the flow grid
+            let foam_staircase =
+                flow.solver == FlowSolverKind::OpenFoam && flow.surface == FlowSurface::Smoothed;
+            let k_run = if foam_staircase {
+                probe_k(&cube, flow, axis, run_closure, r, false)?
+            } else if run_closure == WallClosure::Linear {
                 lin[0]
             } else {
-                probe_k(&cube, flow, axis, run_closure, r)?
+                probe_k(&cube, flow, axis, run_closure, r, true)?
             };
             let k_inf = extrapolate(lin, order);
             Ok(Probe {

@@ -375,3 +375,37 @@ fn a_flow_refine_study_compares_the_two_wall_closures_on_one_chart() {
         o.log()
     );
 }
+
+/// Real rock on the smoothed surface (the default): the Berea 40³ sub-volume at (80,80,80) of
+/// the 200³ crop, refine 1 against refine 3 of the same surface (odd levels: the fine links end
+/// on the image's voxel centres, where the surface's interpolants have their kinks), within 3 %
+/// (measured +2.65 %; refine 4 agrees with refine 3 to 0.08 %, BENCHMARKS.md).
+#[test]
+fn berea_40_at_one_cell_per_voxel_is_within_3_percent_of_its_surface_refined() {
+    let Some(berea) = common::data_file("berea/berea_200_crop.raw.gz") else {
+        return;
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let yaml = format!(
+        "version: 1\nname: b40\nimage: {{ path: {}, dims: [200, 200, 200], voxel_size: 5.345 um, \
+         pore_label: 0, crop: {{ origin: [80, 80, 80], size: [40, 40, 40] }} }}\n\
+         flow: {{ sides: wall, tolerance: 1e-7, resolution_probes: 0 }}\noutput: {{ flow_fields: [] }}\n",
+        berea.display()
+    );
+    std::fs::write(d.join("m.yaml"), yaml).unwrap();
+    let k = |refine: &str| -> f64 {
+        let out = format!("r{refine}");
+        let set = format!("flow.refine={refine}");
+        let o = poretrap(d, &["run", "m.yaml", "--out", &out, "--set", &set]);
+        assert!(o.ok(), "{}", o.log());
+        let r: Value = serde_json::from_str(
+            &std::fs::read_to_string(d.join(&out).join("results.json")).unwrap(),
+        )
+        .unwrap();
+        r["permeability"]["k_m2"].as_f64().unwrap()
+    };
+    let err = k("1") / k("3") - 1.0;
+    eprintln!("Berea 40³, smoothed surface: refine 1 {err:+.4} against refine 3");
+    assert!(err.abs() < 0.03, "{err}");
+}

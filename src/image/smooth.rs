@@ -182,6 +182,13 @@ pub fn smoothed_surface(mask: &PoreMask, refine: usize, sigma: f64) -> PoreMask 
         .with_surface(vec![smoothed, voxels])
 }
 
+/// The staircase of [`smoothed_surface`] on its grid: the fine voxels whose centres lie inside
+/// the surface, without the level fields (what OpenFOAM's voxel mesh of the surface is).
+pub fn smoothed_surface_staircase(mask: &PoreMask, refine: usize, sigma: f64) -> PoreMask {
+    let (fine, pore) = refined_level(mask, refine, sigma, |v, b| v.max(b) > 0.5);
+    PoreMask::new(fine, mask.voxel_size / refine.max(1) as f64, pore)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -9,7 +9,9 @@ use crate::foam::run::{CheckMeshSummary, Openfoam};
 use crate::foam::tet_case::{MeshRoute, TetMesh};
 use crate::geom::Axis;
 use crate::image::resample::upsample_mask;
-use crate::image::smooth::{smoothed_surface, SURFACE_SMOOTHING_VOXELS};
+use crate::image::smooth::{
+    smoothed_surface, smoothed_surface_staircase, SURFACE_SMOOTHING_VOXELS,
+};
 use crate::image::voxel::PoreMask;
 use crate::mesh::surface::SurfaceCheck;
 use crate::mesh::voxel_hex;
@@ -342,10 +344,7 @@ fn solve_openfoam(
     // meshed one hex per fine voxel
     let (mesh_of, spec) = match (flow.mesh, flow.surface) {
         (FlowMeshKind::Voxel, FlowSurface::Smoothed) => (
-            PoreMask {
-                surface: None,
-                ..smoothed_surface(fluid, flow.refine, SURFACE_SMOOTHING_VOXELS)
-            },
+            smoothed_surface_staircase(fluid, flow.refine, SURFACE_SMOOTHING_VOXELS),
             CaseSpec { refine: 1, ..spec },
         ),
         _ => (fluid.clone(), spec),

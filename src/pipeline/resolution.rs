@@ -29,9 +29,11 @@ use super::flow_stage::{stokes_params, surface_grid};
 use super::plan::{FlowMeshKind, FlowPlan, FlowSolverKind, FlowSurface, SideCondition};
 use crate::geom::Axis;
 use crate::image::resample::crop_mask;
+use crate::image::smooth::{smoothed_surface_staircase, SURFACE_SMOOTHING_VOXELS};
 use crate::image::voxel::PoreMask;
 use crate::native::stokes::{self, Sides, StokesError, WallClosure};
 use serde::Serialize;
+use std::borrow::Cow;
 
 /// Convergence order of the linear closure assumed where the probe's own levels do not give one.
 pub const ORDER: f64 = 1.2;
@@ -113,11 +115,16 @@ fn probe_k(
         SideCondition::Symmetry => Sides::Symmetry,
         _ => Sides::Wall,
     };
-    let mut m = surface_grid(mask, flow.surface, refine).into_owned();
-    if !walls_inside_voxels {
+    let m = if walls_inside_voxels {
+        surface_grid(mask, flow.surface, refine)
+    } else {
         // the surface's staircase on this grid, as OpenFOAM's voxel mesh has it
-        m.surface = None;
-    }
+        Cow::Owned(smoothed_surface_staircase(
+            mask,
+            refine,
+            SURFACE_SMOOTHING_VOXELS,
+        ))
+    };
     let f = stokes::solve(&m, &p, None, &mut |_| {})?;
     if !f.converged {
         return Err(StokesError::InvalidInput(format!(

@@ -508,12 +508,18 @@ impl Closure<'_> {
         let n = m.len();
         let mut extra = vec![[0.0f32; 3]; n];
         let face = |q: u32, c: usize| q != NONE && m[q as usize] & active_bit(c) != 0;
-        let mut runs: [Vec<Run>; 2] = [vec![Run::open(); n], vec![Run::open(); n]];
-        // with a surface: per face and slot, the run's length, wall flags and wall distances
-        let mut gaps: [Vec<Gap>; 2] = if self.surface.is_some() {
-            [vec![Gap::default(); n], vec![Gap::default(); n]]
+        // on the staircase: per face and slot, its run for the rectangle factor; with a
+        // surface: the run's length, wall flags and wall distances instead
+        let (mut runs, mut gaps): ([Vec<Run>; 2], [Vec<Gap>; 2]) = if self.surface.is_some() {
+            (
+                [Vec::new(), Vec::new()],
+                [vec![Gap::default(); n], vec![Gap::default(); n]],
+            )
         } else {
-            [Vec::new(), Vec::new()]
+            (
+                [vec![Run::open(); n], vec![Run::open(); n]],
+                [Vec::new(), Vec::new()],
+            )
         };
         let mut members: Vec<usize> = Vec::new();
         for c in 0..3 {
@@ -542,13 +548,15 @@ impl Closure<'_> {
                     let wall_lo = walls2[start][c][1] & (1 << lo) != 0;
                     let wall_hi = walls2[f][c][1] & (1 << hi) != 0;
                     let len = members.len();
-                    for (p, &fi) in members.iter().enumerate() {
-                        runs[fi] = match (wall_lo, wall_hi) {
-                            (true, true) => Run::walls(len, p),
-                            (false, true) => Run::walls(2 * len, len + p),
-                            (true, false) => Run::walls(2 * len, p),
-                            (false, false) => Run::open(),
-                        };
+                    if self.surface.is_none() {
+                        for (p, &fi) in members.iter().enumerate() {
+                            runs[fi] = match (wall_lo, wall_hi) {
+                                (true, true) => Run::walls(len, p),
+                                (false, true) => Run::walls(2 * len, len + p),
+                                (true, false) => Run::walls(2 * len, p),
+                                (false, false) => Run::open(),
+                            };
+                        }
                     }
                     if self.surface.is_some() && (wall_lo || wall_hi) {
                         let gap = Gap {

@@ -1,7 +1,8 @@
-//! The straining threshold `plan` reports is the one the particles meet: the percolation
-//! diameter of the walls the DEM builds (the smoothed pore space on its refined grid, not the
-//! image's voxels). On a sieve plate pierced by nine equal square holes, particles 10 % above it
-//! never reach the outlet over two pore volumes, and particles 10 % below it do.
+//! The straining threshold `inspect` and `plan` report is the one the particles meet: the
+//! percolation diameter of the flow's pore surface on the grid the DEM builds its walls on (4×
+//! finer than the image, not the image's voxels). On a sieve plate pierced by nine equal square
+//! holes, particles 10 % above it never reach the outlet over two pore volumes, and particles
+//! 10 % below it do.
 
 use std::path::Path;
 
@@ -22,7 +23,6 @@ flow: {{ axis: x, resolution_probes: 0 }}
 particles:
   diameter: {diameter_um:.4} um
   concentration: 5 %
-  wall_refine: 2
 coupling:
   darcy_velocity: 1 mm/s
   pore_volumes: 2
@@ -60,16 +60,25 @@ fn particles_above_the_reported_threshold_never_exit_and_below_it_do() {
     let o = poretrap(d, &["plan", "plan.yaml", "--json"]);
     assert!(o.ok(), "{}", o.log());
     let plan: serde_json::Value = serde_json::from_str(&o.stdout).unwrap();
-    // Six-voxel holes: the image's voxel centres give 5 voxels (an even side s gives s − 1);
-    // the smoothed walls on the 2× grid, whose fine voxel centres sit closer to the hole's
-    // middle, 5.5 voxels.
-    let image = plan["percolation_diameter_m"].as_f64().unwrap();
+    // Six-voxel holes with flat walls: on the 4× grid, 24 fine voxels across, the centres
+    // nearest the hole's middle are half a fine voxel off it: 23 fine voxels, 5.75 voxels
+    // (the image's own voxel centres would give 5). Plan, inspect and the walls agree.
+    let reported = plan["percolation_diameter_m"].as_f64().unwrap();
     let walls = plan["particle_walls"]["percolation_diameter_m"]
         .as_f64()
         .unwrap();
-    assert!((image - 25e-6).abs() < 1e-12, "{image}");
-    assert!((walls - 27.5e-6).abs() < 1e-12, "{walls}");
-    assert_eq!(plan["particle_walls"]["refine"], 2);
+    assert!((reported - 28.75e-6).abs() < 1e-12, "{reported}");
+    assert_eq!(walls, reported);
+    assert_eq!(plan["percolation_refine"], 4);
+    assert_eq!(plan["particle_walls"]["refine"], 4);
+    let o = poretrap(d, &["inspect", "sieve.mhd", "--json"]);
+    assert!(o.ok(), "{}", o.log());
+    let inspect: serde_json::Value = serde_json::from_str(&o.stdout).unwrap();
+    assert_eq!(
+        inspect["percolation_diameter_m"]["x"].as_f64(),
+        Some(reported)
+    );
+    assert_eq!(inspect["percolation_refine"], 4);
 
     let mut exited = Vec::new();
     for factor in [1.1, 0.9] {

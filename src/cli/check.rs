@@ -33,7 +33,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         );
     }
     let axis = plan.flow.axes[0];
-    let report = poretrap::pipeline::inspect::inspect(&mask.mask, axis, true, false)?;
+    let report = poretrap::pipeline::inspect::inspect(
+        &mask.mask,
+        plan.flow.surface.pore_surface(),
+        axis,
+        true,
+        false,
+    )?;
     print!("{}", poretrap::pipeline::inspect::render(&report));
     for a in &plan.flow.axes {
         if !report.percolating.get(*a) {

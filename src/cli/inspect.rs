@@ -2,6 +2,7 @@
 
 use super::image_args::ImageArgs;
 use poretrap::geom::Axis;
+use poretrap::pipeline::plan::FlowSurface;
 use std::process::ExitCode;
 
 #[derive(clap::Args, Debug)]
@@ -14,6 +15,10 @@ pub struct Args {
     /// Also compute the pore-size distribution (local thickness).
     #[arg(long)]
     psd: bool,
+    /// The pore surface the percolation diameters are taken on: the flow's default `smoothed`
+    /// surface, or the voxel `staircase` (as `flow.surface`).
+    #[arg(long, default_value = "smoothed", value_parser = ["smoothed", "staircase"])]
+    surface: String,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -27,8 +32,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         "z" => Axis::Z,
         _ => Axis::X,
     };
+    let surface = match args.surface.as_str() {
+        "staircase" => FlowSurface::Staircase,
+        _ => FlowSurface::Smoothed,
+    };
     let report = poretrap::pipeline::inspect::inspect(
         &loaded.mask,
+        surface.pore_surface(),
         axis,
         loaded.voxel_size_known,
         args.psd,

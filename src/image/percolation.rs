@@ -5,8 +5,17 @@
 //! outside the image (the sample sits in a core holder) and the inlet/outlet faces are open. The
 //! pore/solid interface lies half a voxel before a solid voxel centre, so a sphere centred at c
 //! fits when its radius r <= d(c) − 0.5. A sphere of radius r travels along the axis when the
-//! voxel centres where it fits form a face-connected path from the inlet face (index 0 along the
-//! axis) to the outlet face (last index). The largest such r is r* = d* − 0.5 with
+//! voxel centres where it fits form a path of 26-connected steps (face, edge or corner
+//! neighbours) from the inlet face (index 0 along the axis) to the outlet face (last index).
+//!
+//! Why 26 neighbours: a sphere's centre moves continuously, and in a throat that is not aligned
+//! with the grid the centres where it fits form a thin oblique tube that face steps cannot
+//! follow; face connectivity then puts the threshold up to a voxel low. A diagonal step cuts the
+//! corner between its two end centres by at most √3/2 voxel, and at a throat's waist (where the
+//! distance is smallest along the path and largest across it) the distance at the step's middle
+//! differs from its ends only to second order in the step. Measured on a Berea sub-volume
+//! (`surface_percolation`): 26-connected centres converge to 2.5 % at three times the image
+//! resolution, face-connected ones at about ten. The largest such r is r* = d* − 0.5 with
 //! d* = max over paths of min over the path of d (a bottleneck, "max-min" path value), and the
 //! percolation diameter is 2 r* = 2 (d* − 0.5).
 //!
@@ -204,7 +213,13 @@ pub fn percolation_diameter_from(
     let mut parent = vec![OFF; n + 2];
     parent[inlet as usize] = inlet;
     parent[outlet as usize] = outlet;
-    let strides = [1usize, dims[0], dims[0] * dims[1]];
+    // The 26 neighbours (face, edge and corner), as linear offsets with their steps.
+    let strides = [1isize, dims[0] as isize, (dims[0] * dims[1]) as isize];
+    let neighbours: Vec<(isize, [isize; 3])> = (0..27)
+        .map(|m| [m % 3 - 1, (m / 3) % 3 - 1, m / 9 - 1])
+        .filter(|o| *o != [0, 0, 0])
+        .map(|o| (o[0] * strides[0] + o[1] * strides[1] + o[2] * strides[2], o))
+        .collect();
     for kk in (0..=max_key).rev() {
         if count[kk] == 0 {
             continue;
@@ -213,15 +228,12 @@ pub fn percolation_diameter_from(
             let pu = p as usize;
             parent[pu] = p;
             let c = unlinear(dims, pu);
-            for t in 0..3 {
-                if c[t] > 0 {
-                    let q = pu - strides[t];
-                    if parent[q] != OFF {
-                        union(&mut parent, p, q as u32);
-                    }
-                }
-                if c[t] + 1 < dims[t] {
-                    let q = pu + strides[t];
+            for &(off, o) in &neighbours {
+                if (0..3).all(|t| {
+                    let x = c[t] as isize + o[t];
+                    x >= 0 && x < dims[t] as isize
+                }) {
+                    let q = (pu as isize + off) as usize;
                     if parent[q] != OFF {
                         union(&mut parent, p, q as u32);
                     }

@@ -3,8 +3,13 @@
 //! [`PoreSpace::analyse`] labels the face-connected pore components once (run-length union-find,
 //! see `components`), splits the porosity by connectivity along every axis, keeps the cluster that
 //! percolates along the flow axis as the fluid domain, computes one exact Euclidean distance
-//! transform and from it the percolation diameter along every axis that percolates (see
-//! `percolation`) and the pore distance field with the side walls of the flow axis.
+//! transform and from it the pore distance field with the side walls of the flow axis.
+//!
+//! Two percolation diameters exist, on purpose: [`PoreAnalysis`] (what `inspect`, `plan` and
+//! `run` report) takes it on the pore surface the flow and the particles' walls use, refined
+//! (`surface_percolation`): the straining threshold. [`PoreSpace`] takes it on the image's own
+//! voxels from the distance transform it already has (a lower bound, about a voxel low on real
+//! rock), for the clogging loop, which re-analyses the painted pore space every flow update.
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -15,6 +20,7 @@ use crate::image::components::{ComponentInfo, MaskError, PorosityStats, RunLabel
 use crate::image::distance::pore_squared_distance;
 use crate::image::distance::Outside;
 use crate::image::percolation::{percolation_diameter_from, PercolationDiameter};
+use crate::image::surface_percolation::{surface_percolation, surface_refine, PoreSurface};
 use crate::image::voxel::PoreMask;
 
 /// Why a pore space cannot be analysed.
@@ -78,7 +84,8 @@ pub struct PoreSpace {
     pub distance: Vec<f32>,
     /// Porosity split by connectivity along each axis.
     pub stats: PerAxis<PorosityStats>,
-    /// Percolation diameter along each axis (`None` where the axis does not percolate).
+    /// Percolation diameter of the image's voxels along each axis (`None` where the axis does
+    /// not percolate): a lower bound of the straining threshold ([`PoreAnalysis`] has that).
     pub percolation: PerAxis<Option<PercolationDiameter>>,
     /// Number of face-connected pore components.
     pub component_count: usize,
@@ -103,60 +110,70 @@ pub struct PoreSpaceSummary {
 }
 
 /// What every flow axis of a sample shares: one labelling of the pore components (kept, run
-/// length encoded), the porosity split along every axis, and the percolation diameters along
-/// every axis from one distance transform. A run along all three axes analyses once and takes
-/// each axis's percolating cluster from it ([`PoreAnalysis::fluid`]) instead of labelling and
-/// transforming three times.
+/// length encoded), the porosity split along every axis, and the straining threshold along
+/// every axis: the percolation diameter of each axis's percolating cluster bounded by the pore
+/// surface, on its staircase `surface_refine` times finer (`surface_percolation`; clusters that
+/// are the same for several axes are transformed once). A run along all three axes analyses once
+/// and takes each axis's percolating cluster from it ([`PoreAnalysis::fluid`]).
 pub struct PoreAnalysis {
     dims: Dims,
     voxel_size: f64,
     labels: RunLabels,
     stats: PerAxis<PorosityStats>,
     percolation: PerAxis<Option<PercolationDiameter>>,
+    surface: PoreSurface,
+    refine: usize,
 }
 
 impl PoreAnalysis {
-    /// Labels and transforms `mask`. Errors: an inconsistent mask, or no pore voxels.
-    pub fn new(mask: &PoreMask) -> Result<PoreAnalysis, PoreSpaceError> {
-        Self::with_distance(mask, None).map(|(a, _)| a)
-    }
-
-    /// As [`PoreAnalysis::new`], also returning the open-boundary squared distance field;
-    /// with `require` an axis that must percolate, checked before the distance transform.
-    fn with_distance(
-        mask: &PoreMask,
-        require: Option<Axis>,
-    ) -> Result<(PoreAnalysis, Vec<f32>), PoreSpaceError> {
+    /// Labels `mask` and takes the percolation diameters on `surface`. Errors: an inconsistent
+    /// mask, or no pore voxels.
+    pub fn new(mask: &PoreMask, surface: PoreSurface) -> Result<PoreAnalysis, PoreSpaceError> {
         let labels = RunLabels::new(mask)?;
         if labels.components().is_empty() {
             return Err(PoreSpaceError::NoPore);
         }
         let stats = PerAxis::from_fn(|a| labels.stats(a));
-        if let Some(axis) = require {
-            if stats.get(axis).connected_porosity == 0.0 {
-                return Err(not_percolating(&labels, &stats, axis));
-            }
-        }
-        let sq = pore_squared_distance(mask, Outside::Open)?;
+        let refine = surface_refine(mask.dims);
+        let percolating: Vec<Axis> = Axis::ALL
+            .into_iter()
+            .filter(|&a| stats.get(a).connected_porosity > 0.0)
+            .collect();
+        // (cluster, its diameters along every percolating axis)
+        let mut done: Vec<(Vec<bool>, [Option<PercolationDiameter>; 3])> = Vec::new();
         let mut percolation = PerAxis::from_fn(|_| None);
-        for a in Axis::ALL {
-            if stats.get(a).connected_porosity > 0.0 {
-                let p = percolation_diameter_from(mask, &sq, a)?;
-                match a {
-                    Axis::X => percolation.x = p,
-                    Axis::Y => percolation.y = p,
-                    Axis::Z => percolation.z = p,
+        for &a in &percolating {
+            let cluster = labels.select(|c| c.spans(a));
+            let at = match done.iter().position(|(c, _)| *c == cluster) {
+                Some(at) => at,
+                None => {
+                    let fluid = PoreMask::new(mask.dims, mask.voxel_size, cluster.clone());
+                    let p = surface_percolation(&fluid, surface, refine, &percolating)?;
+                    done.push((cluster, p.diameters));
+                    done.len() - 1
                 }
+            };
+            let p = done[at].1[a.index()];
+            match a {
+                Axis::X => percolation.x = p,
+                Axis::Y => percolation.y = p,
+                Axis::Z => percolation.z = p,
             }
         }
-        let analysis = PoreAnalysis {
+        Ok(PoreAnalysis {
             dims: mask.dims,
             voxel_size: mask.voxel_size,
             labels,
             stats,
             percolation,
-        };
-        Ok((analysis, sq))
+            surface,
+            refine,
+        })
+    }
+
+    /// The surface the percolation diameters were taken on, and its refinement.
+    pub fn surface(&self) -> (PoreSurface, usize) {
+        (self.surface, self.refine)
     }
 
     /// The pore voxels connected to both the inlet and the outlet face of `axis`, or why there
@@ -198,12 +215,29 @@ impl PoreSpace {
     /// Analyses `mask` for flow along `axis`. Errors: an inconsistent mask, no pore voxels, or a
     /// pore space that does not percolate along `axis`.
     pub fn analyse(mask: &PoreMask, axis: Axis) -> Result<PoreSpace, PoreSpaceError> {
-        let (analysis, mut sq) = PoreAnalysis::with_distance(mask, Some(axis))?;
-        let fluid = analysis.fluid(axis)?;
-        let component_count = analysis.labels.components().len();
-        let PoreAnalysis {
-            stats, percolation, ..
-        } = analysis;
+        let labels = RunLabels::new(mask)?;
+        if labels.components().is_empty() {
+            return Err(PoreSpaceError::NoPore);
+        }
+        let stats = PerAxis::from_fn(|a| labels.stats(a));
+        if stats.get(axis).connected_porosity == 0.0 {
+            return Err(not_percolating(&labels, &stats, axis));
+        }
+        let mut sq = pore_squared_distance(mask, Outside::Open)?;
+        let mut percolation = PerAxis::from_fn(|_| None);
+        for a in Axis::ALL {
+            if stats.get(a).connected_porosity > 0.0 {
+                let p = percolation_diameter_from(mask, &sq, a)?;
+                match a {
+                    Axis::X => percolation.x = p,
+                    Axis::Y => percolation.y = p,
+                    Axis::Z => percolation.z = p,
+                }
+            }
+        }
+        let fluid = PoreMask::new(mask.dims, mask.voxel_size, labels.select(|c| c.spans(axis)));
+        let component_count = labels.components().len();
+        drop(labels);
         // Open-boundary squared distance -> distance with the side walls of the flow axis.
         let dims = mask.dims;
         let ai = axis.index();

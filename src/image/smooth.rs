@@ -1,6 +1,7 @@
-//! Gaussian smoothing of a voxel field, separable, with mirror images across the box faces; and
-//! the smoothed refinement of a pore mask (the pore space on a finer grid without the voxel
-//! staircase), which the native DEM's walls use.
+//! Gaussian smoothing of a voxel field, separable, with mirror images across the box faces; the
+//! smoothed refinement of a pore mask (the pore space on a finer grid without the voxel
+//! staircase); and the pore surface the flow, the particles' walls and the straining threshold
+//! share ([`smoothed_surface`]).
 //!
 //! The kernel is g(n) ∝ exp(−n² / (2σ²)) for |n| ≤ ⌈3σ⌉ voxels, normalised to sum 1, applied
 //! along x, then y, then z. Outside the box the field is its mirror image about the face
@@ -76,9 +77,11 @@ pub fn gaussian(values: &[f64], dims: [usize; 3], sigma: f64) -> Vec<f64> {
 /// Measured on Zick & Homsy's SC cells at 40 voxels per cell (k on this surface against the
 /// sphere's, with the interpolated maximum before both fields were kept): σ = 0.45: −0.09 /
 /// −0.17 / +0.49 % (c = 0.027 / 0.125 / 0.343); σ = 0.6: +0.8 / +0.9 / +2.3 %; σ = 1: +3.4 % at
-/// c = 0.027. With both fields kept, σ = 0.45: −0.53 / −0.70 / −0.48 %. The DEM's walls keep their own smoother surface
-/// (σ = 1, `native::dem::walls`): at σ = 0.45–0.6 the contact normals on a voxelised grain are
-/// off by 20° / 17° against 24° on the raw voxels, too rough for rolling contacts.
+/// c = 0.027. With both fields kept, σ = 0.45: −0.53 / −0.70 / −0.48 %. The DEM's walls are the
+/// same surface (`native::dem::walls`), so that the straining threshold `inspect` reports is
+/// the particles': their contact normals on a voxelised grain of radius 6 voxels are off by 20°
+/// on average (24° on the raw voxels; 15.6° on the σ = 1 surface the walls had before, which
+/// is not the flow's and whose percolation diameter is 9 % larger on the Berea 40³ sub-volume).
 pub const SURFACE_SMOOTHING_VOXELS: f64 = 0.45;
 
 /// The smoothed pore indicator of `mask` (σ = `sigma` image voxels, mirrored at the box faces)

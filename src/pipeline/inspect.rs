@@ -4,6 +4,7 @@
 use crate::geom::Axis;
 use crate::image::pore_size::{pore_size_distribution, PoreSizeDistribution, PoreSizeOptions};
 use crate::image::pore_space::{PerAxis, PoreAnalysis};
+use crate::image::surface_percolation::PoreSurface;
 use crate::image::voxel::PoreMask;
 use crate::progress::Stage;
 use anyhow::Result;
@@ -24,9 +25,14 @@ pub struct InspectReport {
     /// Connected porosity along each axis.
     pub connected_porosity_by_axis: PerAxis<f64>,
     pub percolating: PerAxis<bool>,
-    /// Largest sphere that crosses the sample from inlet to outlet face, per axis.
+    /// Largest sphere that crosses the sample from inlet to outlet face, per axis, bounded by
+    /// `percolation_surface` (the straining threshold the particles meet).
     pub percolation_diameter_m: PerAxis<Option<f64>>,
     pub percolation_diameter_voxels: PerAxis<Option<f64>>,
+    /// The surface the percolation diameters were taken on.
+    pub percolation_surface: PoreSurface,
+    /// Its staircase was this many times finer than the image.
+    pub percolation_refine: usize,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pore_size: Option<PoreSizeDistribution>,
     /// Wall time per stage, s.
@@ -40,17 +46,20 @@ pub struct Timings {
     pub pore_size: Option<f64>,
 }
 
-/// Analyse `mask`; `voxel_size_known` false prints lengths in voxels only.
+/// Analyse `mask`, with percolation diameters on `surface`; `voxel_size_known` false prints
+/// lengths in voxels only.
 pub fn inspect(
     mask: &PoreMask,
+    surface: PoreSurface,
     flow_axis: Axis,
     voxel_size_known: bool,
     with_pore_size: bool,
 ) -> Result<InspectReport> {
     let stage = Stage::start("pore-space analysis");
-    // One labelling and one distance transform give every axis's porosity split and the
+    // One labelling gives every axis's porosity split, and the surface's staircase the
     // percolation diameter of every axis that percolates, whichever axis was asked for.
-    let space = PoreAnalysis::new(mask)?;
+    let space = PoreAnalysis::new(mask, surface)?;
+    let (percolation_surface, percolation_refine) = space.surface();
     let stats = *space.stats();
     let here = stats.get(flow_axis);
     let length = |v: Option<f64>| if voxel_size_known { v } else { None };
@@ -90,6 +99,8 @@ pub fn inspect(
         percolating: stats.map(|s| s.connected_porosity > 0.0),
         percolation_diameter_m: diam_m,
         percolation_diameter_voxels: diam_vox,
+        percolation_surface,
+        percolation_refine,
         pore_size,
         timings_s: timings,
     })
@@ -142,6 +153,15 @@ pub fn render(report: &InspectReport) -> String {
             diam
         ));
     }
+    s.push_str(&format!(
+        "             percolation diameters on {}, {}x finer than the image (the flow's surface and the particles' walls)\n",
+        match report.percolation_surface {
+            PoreSurface::Smoothed { sigma_voxels } =>
+                format!("the smoothed pore surface (sigma {sigma_voxels} voxel)"),
+            PoreSurface::Voxels => "the image's voxel faces".to_string(),
+        },
+        report.percolation_refine
+    ));
     if let Some(p) = &report.pore_size {
         s.push_str(&format!(
             "pore size    mean {:.2} voxels, median {:.2} voxels (local thickness)\n",

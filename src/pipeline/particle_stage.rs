@@ -15,7 +15,7 @@ use crate::coupling::native::{NativeFlow, NativeParticles};
 use crate::coupling::openfoam::{FoamSolveRecord, OpenfoamFlow};
 use crate::coupling::run::{run_loop_from, AtBoundary, IntervalRecord, LoopState, Schedule};
 use crate::coupling::{FlowSolver, ParticleSolver, ParticleWork};
-use crate::geom::{volume, Axis};
+use crate::geom::Axis;
 use crate::image::distance::{pore_distance, pore_squared_distance, Outside};
 use crate::image::percolation::percolation_diameter_from;
 use crate::image::voxel::PoreMask;
@@ -48,12 +48,12 @@ pub struct WorkReport {
 }
 
 /// The refinement of the particles' wall grid: the manifest's `particles.wall_refine`, else
-/// `native::dem::wall_refinement`'s rule for the smallest particle in `fluid`.
+/// `native::dem::wall_refinement`'s rule for `fluid` (the refinement `inspect` takes the
+/// straining threshold at).
 pub fn wall_refine_of(fluid: &PoreMask, particles: &ParticlePlan) -> usize {
-    particles.wall_refine.unwrap_or_else(|| {
-        let (d_min, _) = particles.dem.diameter.range();
-        wall_refinement(fluid.voxel_size, 0.5 * d_min, volume(fluid.dims))
-    })
+    particles
+        .wall_refine
+        .unwrap_or_else(|| wall_refinement(fluid.dims))
 }
 
 /// The particles' straining threshold along `axis`, m: the percolation diameter of the pore
@@ -182,7 +182,12 @@ pub fn run_particles(
     let near_wall = near_wall_choice(fluid, axis, particles)?;
     // The walls' pore space is built once: its percolation diameter is reported, and the DEM's
     // signed distance is taken from it.
-    let wall_space = wall_mask(fluid, schedule.wall_refine).context("particles: pore walls")?;
+    let wall_space = wall_mask(
+        fluid,
+        schedule.wall_refine,
+        flow_plan.surface.pore_surface(),
+    )
+    .context("particles: pore walls")?;
     let wall_percolation_diameter_m = wall_percolation_diameter(&wall_space, axis)?;
     let walls = WallField::from_mask_closed(&wall_space, axis).context("particles: pore walls")?;
     drop(wall_space);

@@ -112,6 +112,18 @@ pub enum FlowSurface {
 }
 
 impl FlowSurface {
+    /// The surface as the image module names it (its straining threshold and the particles'
+    /// walls are taken on the same one).
+    pub fn pore_surface(self) -> crate::image::surface_percolation::PoreSurface {
+        use crate::image::surface_percolation::PoreSurface;
+        match self {
+            FlowSurface::Smoothed => PoreSurface::Smoothed {
+                sigma_voxels: crate::image::smooth::SURFACE_SMOOTHING_VOXELS,
+            },
+            FlowSurface::Staircase => PoreSurface::Voxels,
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             FlowSurface::Smoothed => "smoothed",

@@ -115,7 +115,8 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
     // last axis's solve.
     let stage = Stage::start("pore space");
     let mut analysis = Some(
-        PoreAnalysis::new(&mask).with_context(|| format!("{}: image", plan.source.display()))?,
+        PoreAnalysis::new(&mask, plan.flow.surface.pore_surface())
+            .with_context(|| format!("{}: image", plan.source.display()))?,
     );
     timings.pore_space += stage.finish();
     let axes_total = plan.flow.axes.len();

@@ -4,7 +4,7 @@ use super::plan::FlowSurface;
 use super::plan::Plan;
 use crate::geom::Axis;
 use crate::image::pore_size::{pore_size_distribution, PoreSizeOptions};
-use crate::image::pore_space::{PoreSpace, PoreSpaceSummary};
+use crate::image::pore_space::{PoreAnalysis, PoreSpace, PoreSpaceSummary};
 use crate::image::smooth::SURFACE_SMOOTHING_VOXELS;
 use crate::native::dem::{scene_numbers, Choice, SceneInputs, SceneNumbers};
 use crate::native::stokes::WallClosure;
@@ -19,8 +19,11 @@ pub struct ScenePlan {
     pub connected_porosity: f64,
     /// Mean local thickness of the pore space (pore length scale ℓ), m.
     pub mean_pore_diameter_m: f64,
-    /// Percolation diameter of the image's voxels along the flow axis, m.
+    /// Percolation diameter along the flow axis of the flow's pore surface (`flow.surface`),
+    /// taken on its staircase `percolation_refine` times finer than the image: the straining
+    /// threshold the particles' walls (the same surface) give, m. `inspect` reports the same.
     pub percolation_diameter_m: f64,
+    pub percolation_refine: usize,
     /// Particle scenes: the walls the DEM gives the particles and their straining threshold.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub particle_walls: Option<ParticleWalls>,
@@ -49,8 +52,12 @@ pub struct ParticleWalls {
 #[derive(Debug, Serialize)]
 pub struct ThroatResolution {
     pub axis: Axis,
-    /// Percolation diameter along the axis, m (None: the axis does not percolate).
+    /// Percolation diameter of the flow's surface along the axis, m (None: the axis does not
+    /// percolate).
     pub percolation_diameter_m: Option<f64>,
+    /// Particle scenes: the largest particle diameter over it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub d_over_d_perc: Option<f64>,
     /// Flow cells across it: the percolation diameter over the voxel size / flow.refine.
     pub throat_cells: Option<f64>,
     /// What that resolution means for k with the run's wall closure.
@@ -59,6 +66,7 @@ pub struct ThroatResolution {
 
 /// The flow resolution of the throats, before any solve.
 fn throat_resolution(plan: &Plan, summary: &PoreSpaceSummary) -> Vec<ThroatResolution> {
+    let d_max = plan.particles.as_ref().map(|p| p.dem.diameter.range().1);
     let cell = summary.voxel_size_m / plan.flow.refine as f64;
     plan.flow
         .axes
@@ -86,6 +94,7 @@ fn throat_resolution(plan: &Plan, summary: &PoreSpaceSummary) -> Vec<ThroatResol
             ThroatResolution {
                 axis,
                 percolation_diameter_m: d,
+                d_over_d_perc: d.zip(d_max).map(|(d, dp)| dp / d),
                 throat_cells: n,
                 note,
             }
@@ -100,7 +109,12 @@ pub fn scene_plan(plan: &Plan) -> Result<ScenePlan> {
     let axis = plan.flow.axes[0];
     let space = PoreSpace::analyse(&loaded.mask, axis)
         .with_context(|| format!("{}: flow.axis", plan.source.display()))?;
-    let summary = space.summary();
+    // the straining threshold on the flow's surface (what `inspect` and the run report)
+    let surface = PoreAnalysis::new(&loaded.mask, plan.flow.surface.pore_surface())
+        .with_context(|| format!("{}: image", plan.source.display()))?;
+    let percolation_refine = surface.surface().1;
+    let summary = surface.summary(axis);
+    drop(surface);
     let throats = throat_resolution(plan, &summary);
     let psd = pore_size_distribution(&space.fluid, PoreSizeOptions::default())?;
     let Some(particles) = &plan.particles else {
@@ -113,6 +127,7 @@ pub fn scene_plan(plan: &Plan) -> Result<ScenePlan> {
                 .percolation_diameter_m
                 .get(axis)
                 .context("percolation diameter along the flow axis")?,
+            percolation_refine,
             particle_walls: None,
             pore_velocity_m_s: None,
             throat_resolution: throats,
@@ -121,14 +136,16 @@ pub fn scene_plan(plan: &Plan) -> Result<ScenePlan> {
         });
     };
 
-    let image_percolation = summary
+    let surface_percolation = summary
         .percolation_diameter_m
         .get(axis)
         .context("percolation diameter along the flow axis")?;
-    // The straining threshold is the one of the walls the particles will meet.
+    // The walls the particles will meet: the same surface, on their own grid (the same one
+    // unless particles.wall_refine says otherwise); their threshold is reported beside it.
     let wall_refine = super::particle_stage::wall_refine_of(&space.fluid, particles);
-    let walls = crate::native::dem::wall_mask(&space.fluid, wall_refine)
-        .context("particles: pore walls")?;
+    let walls =
+        crate::native::dem::wall_mask(&space.fluid, wall_refine, plan.flow.surface.pore_surface())
+            .context("particles: pore walls")?;
     let percolation = super::particle_stage::wall_percolation_diameter(&walls, axis)?
             .with_context(|| {
                 format!(
@@ -141,7 +158,7 @@ pub fn scene_plan(plan: &Plan) -> Result<ScenePlan> {
         voxel_size: loaded.mask.voxel_size,
         pore_velocity,
         pore_length: psd.mean_diameter_m,
-        percolation_diameter: percolation,
+        percolation_diameter: surface_percolation,
         concentration: particles.concentration,
     };
     let numbers = scene_numbers(&particles.dem, &inputs);
@@ -157,7 +174,8 @@ pub fn scene_plan(plan: &Plan) -> Result<ScenePlan> {
         porosity: summary.porosity,
         connected_porosity: summary.connected_porosity,
         mean_pore_diameter_m: psd.mean_diameter_m,
-        percolation_diameter_m: image_percolation,
+        percolation_diameter_m: surface_percolation,
+        percolation_refine,
         particle_walls: Some(ParticleWalls {
             refine: wall_refine,
             percolation_diameter_m: percolation,
@@ -172,12 +190,13 @@ pub fn scene_plan(plan: &Plan) -> Result<ScenePlan> {
 /// Terminal rendering.
 pub fn render(p: &ScenePlan) -> String {
     let mut s = format!(
-        "scene '{}': porosity {:.4} (connected {:.4}), mean pore diameter {:.2} um, percolation diameter {:.2} um",
+        "scene '{}': porosity {:.4} (connected {:.4}), mean pore diameter {:.2} um, percolation diameter {:.2} um (the flow's pore surface, {}x finer than the image: the straining threshold)",
         p.name,
         p.porosity,
         p.connected_porosity,
         p.mean_pore_diameter_m * 1e6,
         p.percolation_diameter_m * 1e6,
+        p.percolation_refine,
     );
     if let Some(v) = p.pore_velocity_m_s {
         s.push_str(&format!(", pore velocity {v:.4e} m/s"));
@@ -185,8 +204,7 @@ pub fn render(p: &ScenePlan) -> String {
     s.push('\n');
     if let Some(w) = &p.particle_walls {
         s.push_str(&format!(
-            "  particles' walls: {} ({}x finer than the image); their percolation diameter {:.2} um is the straining threshold d/d_perc uses\n",
-            if w.refine > 1 { "smoothed pore space" } else { "the image's voxels" },
+            "  particles' walls: the same surface {}x finer than the image; their percolation diameter {:.2} um\n",
             w.refine,
             w.percolation_diameter_m * 1e6
         ));
@@ -194,10 +212,13 @@ pub fn render(p: &ScenePlan) -> String {
     for t in &p.throat_resolution {
         match (t.percolation_diameter_m, t.throat_cells) {
             (Some(d), Some(n)) => s.push_str(&format!(
-                "  throat along {}: percolation diameter {:.2} um = {:.1} flow cells; {}\n",
+                "  throat along {}: percolation diameter {:.2} um = {:.1} flow cells{}; {}\n",
                 t.axis,
                 d * 1e6,
                 n,
+                t.d_over_d_perc
+                    .map(|r| format!(", largest particle d/d_perc {r:.3}"))
+                    .unwrap_or_default(),
                 t.note
             )),
             _ => s.push_str(&format!("  throat along {}: {}\n", t.axis, t.note)),

@@ -4,13 +4,16 @@
 //! high, and wall normals that jump by tens of degrees from voxel to voxel (against the true
 //! grains of the quickstart pack: about 23° mean normal error at contact distance). A particle whose
 //! radius is near the voxel size rests against such a ledge where a real grain would let it
-//! roll on, and is counted as deposited. [`WallField::from_mask_refined`] builds the walls on a
-//! grid `refine` times finer from the smoothed pore space (`image::smooth::smoothed_refinement`,
-//! σ = [`WALL_SMOOTHING_VOXELS`]); [`wall_refinement`] picks `refine` so the remaining ledges
-//! are at most a quarter of the smallest particle radius. Measured on the quickstart (1 PV, 10 µm
-//! particles in 5 µm voxels): retained 46 (27 by deposition) on the image grid; with the exact
-//! grain surface sampled 1×/2×/4× finer 38/20/11 (deposition 21/7/3); LIGGGHTS on a smooth mesh
-//! 10 (0). See BENCHMARKS.md.
+//! roll on, and is counted as deposited. [`wall_mask`] builds the walls on a grid `refine` times
+//! finer from the staircase of the flow's own pore surface (`image::surface_percolation::
+//! PoreSurface`: by default the ½-level set of the smoothed pore indicator, σ =
+//! `image::smooth::SURFACE_SMOOTHING_VOXELS`), and [`wall_refinement`] picks the refinement
+//! `inspect` and `plan` take the straining threshold at (`image::surface_percolation::
+//! surface_refine`), so that the flow, the walls and the reported threshold are one geometry.
+//! Measured on the quickstart with the walls smoothed at σ = 1 voxel (1 PV, 10 µm particles in
+//! 5 µm voxels): retained 46 (27 by deposition) on the image grid; with the exact grain surface
+//! sampled 1×/2×/4× finer 38/20/11 (deposition 21/7/3); LIGGGHTS on a smooth mesh 10 (0). See
+//! BENCHMARKS.md.
 //!
 //! φ(x) > 0 in the pore, < 0 in the solid, in m, stored at voxel centres. The pore/solid interface
 //! lies at the voxel faces: a pore voxel centre next to a solid one has φ = +h/2, the solid one
@@ -20,42 +23,35 @@
 use super::error::DemError;
 use crate::geom::{linear, Axis, Dims};
 use crate::image::distance::{signed_solid_distance, Outside};
-use crate::image::smooth::smoothed_refinement;
+use crate::image::smooth::SURFACE_SMOOTHING_VOXELS;
+use crate::image::surface_percolation::{surface_refine, PoreSurface};
 use crate::image::voxel::PoreMask;
 
-/// Gaussian smoothing of the pore indicator before refinement, in image voxels: the σ the pore
-/// surface for gmsh uses (`mesh::surface`), enough to remove the staircase of a binary image.
-pub const WALL_SMOOTHING_VOXELS: f64 = 1.0;
-
-/// Largest refined wall grid [`wall_refinement`] picks, in fine voxels (φ is 4 bytes each):
-/// 2²⁷, 512 MiB.
-pub const MAX_WALL_VOXELS: usize = 1 << 27;
-
-/// The refinement of the wall grid for particles of smallest radius `a_min` (m) in an image of
-/// `voxels` voxels of edge `voxel_size` (m): the smallest r with voxel_size / r ≤ a_min / 4 (the
-/// steps left are a quarter radius high), at most 4, and lower while voxels · r³ exceeds
-/// [`MAX_WALL_VOXELS`]. 1 (the image grid) when the particles are four voxels across or more.
-pub fn wall_refinement(voxel_size: f64, a_min: f64, voxels: usize) -> usize {
-    let want = (4.0 * voxel_size / a_min).ceil().clamp(1.0, 4.0) as usize;
-    (1..=want)
-        .rev()
-        .find(|r| voxels.saturating_mul(r * r * r) <= MAX_WALL_VOXELS)
-        .unwrap_or(1)
+/// The refinement of the wall grid of an image of `dims`: the one its straining threshold is
+/// taken at (`image::surface_percolation::surface_refine`: 4, lower while the fine grid would
+/// exceed 2²⁷ voxels, 512 MiB of φ). At 4 the steps left are a quarter of a voxel, under a
+/// quarter of the radius of any particle a voxel across or more.
+pub fn wall_refinement(dims: Dims) -> usize {
+    surface_refine(dims)
 }
 
 /// The pore space the particles' walls are the surface of, on the grid `refine` times finer:
-/// the smoothed refinement of `mask` (module doc), or `mask` itself for `refine` ≤ 1. Its
-/// percolation diameter (`image::percolation`, same side walls) is the particles' straining
-/// threshold: a sphere whose centre stays where φ ≥ a passes exactly when the voxel centres
-/// where it fits connect inlet and outlet.
-pub fn wall_mask(mask: &PoreMask, refine: usize) -> Result<PoreMask, DemError> {
+/// the staircase of `surface` around `mask` (module doc; `mask` itself for `refine` ≤ 1 on
+/// either surface). Its percolation diameter (`image::percolation`, same side walls) is the
+/// particles' straining threshold: a sphere whose centre stays where φ ≥ a passes when the
+/// fine voxel centres where it fits connect inlet and outlet.
+pub fn wall_mask(
+    mask: &PoreMask,
+    refine: usize,
+    surface: PoreSurface,
+) -> Result<PoreMask, DemError> {
     if refine <= 1 {
-        return Ok(mask.clone());
+        return Ok(PoreMask::new(mask.dims, mask.voxel_size, mask.pore.clone()));
     }
-    let fine = smoothed_refinement(mask, refine, WALL_SMOOTHING_VOXELS);
+    let fine = surface.staircase(mask, refine);
     if !fine.pore.iter().any(|&p| p) {
         return Err(DemError::BadMask(format!(
-            "no pore is left after smoothing the walls (sigma {WALL_SMOOTHING_VOXELS} voxel)"
+            "no pore is left on the walls' surface ({surface:?})"
         )));
     }
     Ok(fine)
@@ -96,7 +92,10 @@ impl WallField {
         if refine <= 1 {
             return Self::from_mask_closed(mask, open_axis);
         }
-        let fine = wall_mask(mask, refine)?;
+        let surface = PoreSurface::Smoothed {
+            sigma_voxels: SURFACE_SMOOTHING_VOXELS,
+        };
+        let fine = wall_mask(mask, refine, surface)?;
         let mut closed = [true; 3];
         closed[open_axis.index()] = false;
         Self::build(&fine, closed)

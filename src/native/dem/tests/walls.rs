@@ -56,22 +56,24 @@ fn refined_smoothed_walls_follow_voxelised_grains_more_closely() {
     let (raw_phi, raw_angle) = errors(&raw, &pack, h);
     let (fine_phi, fine_angle) = errors(&fine, &pack, h);
     eprintln!("image grid: |phi error| {raw_phi:.3} voxel, normal {raw_angle:.1} deg; refined 4x smoothed: {fine_phi:.3} voxel, {fine_angle:.1} deg");
-    // measured: 0.158 → 0.128 voxel, 24.3° → 15.6°
-    assert!(fine_angle < 0.7 * raw_angle, "{fine_angle} vs {raw_angle}");
+    // measured on the flow's surface (σ = 0.45 voxel, the voxels' own surface kept where the
+    // smoothing would pull it inside them): 0.158 → 0.131 voxel, 24.3° → 20.0° (σ = 1: 15.6°)
+    assert!(fine_angle < 0.85 * raw_angle, "{fine_angle} vs {raw_angle}");
     assert!(fine_phi < raw_phi, "{fine_phi} vs {raw_phi}");
 }
 
 #[test]
-fn wall_refinement_leaves_steps_of_a_quarter_radius_within_the_memory_cap() {
+fn wall_refinement_is_the_straining_thresholds_within_the_memory_cap() {
+    // 4 (a quarter-voxel staircase of the surface) up to 2²⁷ fine voxels: 200³ gets 2, 400³ 1.
+    assert_eq!(wall_refinement([64, 64, 64]), 4);
+    assert_eq!(wall_refinement([100, 100, 100]), 4);
+    assert_eq!(wall_refinement([200, 200, 200]), 2);
+    assert_eq!(wall_refinement([400, 400, 400]), 1);
+    assert_eq!(
+        wall_refinement([150, 150, 150]),
+        crate::image::surface_percolation::surface_refine([150, 150, 150])
+    );
     let h = 5e-6;
-    assert_eq!(wall_refinement(h, 5e-6, 64 * 64 * 64), 4);
-    assert_eq!(wall_refinement(h, 10e-6, 64 * 64 * 64), 2);
-    assert_eq!(wall_refinement(h, 7e-6, 64 * 64 * 64), 3);
-    assert_eq!(wall_refinement(h, 20e-6, 64 * 64 * 64), 1);
-    assert_eq!(wall_refinement(h, 1e-6, 64 * 64 * 64), 4);
-    // 200³ voxels: 4³ and 3³ times that exceed 2²⁷ fine voxels, 2³ does not; 400³: only 1.
-    assert_eq!(wall_refinement(h, 5e-6, 200 * 200 * 200), 2);
-    assert_eq!(wall_refinement(h, 5e-6, 400 * 400 * 400), 1);
     // refine 1 is the image grid itself
     let pack = boolean_spheres([16; 3], h, 0.35, RadiusDistribution::Constant(4.0), 1).unwrap();
     let a = WallField::from_mask_closed(&pack.mask, Axis::Y).unwrap();
@@ -117,8 +119,9 @@ fn a_particle_touching_a_smooth_grain_is_seen_touching_it_in_every_direction() {
             .fold([0.0; 3], |m, n| [m[0] + n[0], m[1] + n[1], m[2] + n[2]]);
         let l = (mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2]).sqrt();
         let cos = (mean[0] * dir[0] + mean[1] * dir[1] + mean[2] * dir[2]) / l;
-        // the smoothed voxel sphere is not quite round: normals within 25°
-        assert!(cos > 0.9, "contact normal {cos} off the ray {dir:?}");
+        // the flow's surface of a voxel sphere keeps some of its facets: normals within 35°
+        // (measured: the worst of 16 at 33°; on the σ = 1 walls the particles had before, 25°)
+        assert!(cos > 0.82, "contact normal {cos} off the ray {dir:?}");
         let coarse = crate::native::dem::probe_directions().iter().any(|p| {
             let q = [0, 1, 2].map(|k| x[k] + a * p[k]);
             walls.distance_and_normal(q).0 < 0.1 * a
@@ -144,7 +147,10 @@ fn a_particle_in_a_throat_between_grains_is_strained_on_smooth_walls() {
     let mask = sphere_array(Lattice::SimpleCubic, 0.3, 16, 3, h)
         .unwrap()
         .mask;
-    let walls = WallField::from_mask_refined(&mask, Axis::X, 2).unwrap();
+    // The walls that run had (σ = 1 voxel, before the walls became the flow's surface): the
+    // test is of the clearance rule, on the configuration where the old rule failed.
+    let fine = crate::image::smooth::smoothed_refinement(&mask, 2, 1.0);
+    let walls = WallField::from_mask_closed(&fine, Axis::X).unwrap();
     let a = 4e-6;
     let x = [
         8.448493286901518e-6,

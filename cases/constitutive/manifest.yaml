@@ -1,8 +1,10 @@
 # The constitutive study (issue 17): is the rate of entrapment T = λ(σ) u c? An 80³ sub-volume
 # of the Berea 200³ crop (voxels [60, 140) of it on every axis, porosity 0.243, percolation
-# diameter along x 20.84 µm from `poretrap plan`), 18 µm quartz particles (d/d_perc = 0.86:
-# straining and bridging), gravity on, three pore volumes per run. The concentration and the
-# Darcy velocity below are replaced by the grid's:
+# diameter along x 29.48 µm from `poretrap plan`: the flow's smoothed surface 4× finer than the
+# image, which the particles' walls are), 25 µm quartz particles (d/d_perc = 0.85: straining
+# and bridging), gravity on, three pore volumes per run. results/ is stale: it was computed
+# with 18 µm particles against the image's 20.84 µm, on the voxel-staircase flow. The
+# concentration and the Darcy velocity below are replaced by the grid's:
 #   poretrap constitutive cases/constitutive/manifest.yaml \
 #       --concentrations "0.5 %,1 %,2 %,4 %" \
 #       --velocities "0.25 mm/s,0.5 mm/s,1 mm/s,2 mm/s" --out study
@@ -21,7 +23,7 @@ flow:
   # k's discretisation estimate is not what this study measures (it costs ~10 s per run).
   resolution_probes: 0
 particles:
-  diameter: 18 um
+  diameter: 25 um
   concentration: 2 %
 coupling:
   darcy_velocity: 1 mm/s

@@ -39,9 +39,10 @@ use crate::image::voxel::PoreMask;
 /// particles' walls (see the module table: 26-connected centres converged to 2.5 % from r = 3).
 pub const SURFACE_REFINE: usize = 4;
 
-/// Largest refined grid [`surface_refine`] picks, in fine voxels: 2²⁷ (the particles' signed
-/// distance is 4 bytes a fine voxel, 512 MiB; the percolation sweep about 13 bytes, 1.7 GiB).
-pub const MAX_SURFACE_VOXELS: usize = 1 << 27;
+/// Largest refined grid [`surface_refine`] picks, in fine voxels: 2²⁸ (the particles' signed
+/// distance is 4 bytes a fine voxel, 1 GiB; the percolation sweep about 10 bytes, 2.7 GB), so
+/// that a 200³ image gets 3× (216 M fine voxels; 2× would leave the Berea threshold 5 % low).
+pub const MAX_SURFACE_VOXELS: usize = 1 << 28;
 
 /// The pore surface a straining threshold is taken on.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -56,8 +57,18 @@ pub enum PoreSurface {
 
 impl PoreSurface {
     /// The pore space of `mask` bounded by this surface on a grid `refine` times finer.
+    ///
+    /// On the image's own grid (`refine` 1) with σ ≤ ½ voxel the smoothed surface's staircase is
+    /// the image: at a voxel centre the unsmoothed indicator is the voxel's own 0 or 1, and the
+    /// smoothed one at a solid voxel centre is at most 1 − g₀³ (a lone solid voxel; g₀ ≥ 0.80
+    /// is the kernel's centre weight for σ ≤ 0.49), below ½. That case skips the smoothing (a
+    /// 400³ image would hold two 8-byte fields, 1 GB, for nothing). At σ = 0.5 a lone solid
+    /// voxel turns pore (1 − g₀³ = 0.513).
     pub fn staircase(self, mask: &PoreMask, refine: usize) -> PoreMask {
         match self {
+            PoreSurface::Smoothed { sigma_voxels } if refine <= 1 && sigma_voxels <= 0.49 => {
+                PoreMask::new(mask.dims, mask.voxel_size, mask.pore.clone())
+            }
             PoreSurface::Smoothed { sigma_voxels } => {
                 smoothed_surface_staircase(mask, refine, sigma_voxels)
             }
@@ -124,7 +135,8 @@ mod tests {
     fn refinement_stays_within_the_voxel_cap() {
         assert_eq!(surface_refine([40, 40, 40]), 4);
         assert_eq!(surface_refine([100, 100, 100]), 4);
-        assert_eq!(surface_refine([200, 200, 200]), 2);
+        assert_eq!(surface_refine([200, 200, 200]), 3);
+        assert_eq!(surface_refine([256, 256, 256]), 2);
         assert_eq!(surface_refine([400, 400, 400]), 1);
     }
 
@@ -168,6 +180,27 @@ mod tests {
             reported < fine && reported / fine > 0.95,
             "{reported} vs {fine}"
         );
+    }
+
+    #[test]
+    fn on_the_image_grid_the_smoothed_staircase_is_the_image() {
+        // Lone solid voxels, rods and plates one voxel thick, in pore: all stay solid.
+        let dims = [9, 9, 9];
+        let pore: Vec<bool> = (0..volume(dims))
+            .map(|n| {
+                let [i, j, k] = crate::geom::unlinear(dims, n);
+                !((i, j, k) == (2, 2, 2) || (i == 6 && j == 6) || k == 4 && i < 4 && j > 5)
+            })
+            .collect();
+        let m = PoreMask::new(dims, 1e-6, pore);
+        for sigma in [0.3, 0.45, 0.49] {
+            let full = smoothed_surface_staircase(&m, 1, sigma);
+            assert_eq!(full.pore, m.pore, "sigma {sigma}");
+            let fast = PoreSurface::Smoothed { sigma_voxels: sigma }.staircase(&m, 1);
+            assert_eq!(fast.pore, m.pore);
+        }
+        let lone = crate::geom::linear(dims, 2, 2, 2);
+        assert!(smoothed_surface_staircase(&m, 1, 0.5).pore[lone]);
     }
 
     #[test]

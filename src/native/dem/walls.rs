@@ -29,7 +29,7 @@ use crate::image::voxel::PoreMask;
 
 /// The refinement of the wall grid of an image of `dims`: the one its straining threshold is
 /// taken at (`image::surface_percolation::surface_refine`: 4, lower while the fine grid would
-/// exceed 2²⁷ voxels, 512 MiB of φ). At 4 the steps left are a quarter of a voxel, under a
+/// exceed 2²⁸ voxels, 1 GiB of φ). At 4 the steps left are a quarter of a voxel, under a
 /// quarter of the radius of any particle a voxel across or more.
 pub fn wall_refinement(dims: Dims) -> usize {
     surface_refine(dims)

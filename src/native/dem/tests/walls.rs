@@ -64,10 +64,10 @@ fn refined_smoothed_walls_follow_voxelised_grains_more_closely() {
 
 #[test]
 fn wall_refinement_is_the_straining_thresholds_within_the_memory_cap() {
-    // 4 (a quarter-voxel staircase of the surface) up to 2²⁷ fine voxels: 200³ gets 2, 400³ 1.
+    // 4 (a quarter-voxel staircase of the surface) up to 2²⁸ fine voxels: 200³ gets 3, 400³ 1.
     assert_eq!(wall_refinement([64, 64, 64]), 4);
     assert_eq!(wall_refinement([100, 100, 100]), 4);
-    assert_eq!(wall_refinement([200, 200, 200]), 2);
+    assert_eq!(wall_refinement([200, 200, 200]), 3);
     assert_eq!(wall_refinement([400, 400, 400]), 1);
     assert_eq!(
         wall_refinement([150, 150, 150]),

@@ -155,7 +155,7 @@ mod tests {
                 let p = crate::geom::unlinear(dims, n).map(|v| v as f64 + 0.5);
                 // axis through (0, 6, 7) along (20, 6, 3)
                 let d = [20.0, 6.0, 3.0];
-                let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) as f64;
+                let l = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                 let q = [p[0], p[1] - 6.0, p[2] - 7.0];
                 let t = (q[0] * d[0] + q[1] * d[1] + q[2] * d[2]) / l;
                 let off: f64 = (0..3).map(|a| (q[a] - t * d[a]).powi(2)).sum();
@@ -196,7 +196,10 @@ mod tests {
         for sigma in [0.3, 0.45, 0.49] {
             let full = smoothed_surface_staircase(&m, 1, sigma);
             assert_eq!(full.pore, m.pore, "sigma {sigma}");
-            let fast = PoreSurface::Smoothed { sigma_voxels: sigma }.staircase(&m, 1);
+            let fast = PoreSurface::Smoothed {
+                sigma_voxels: sigma,
+            }
+            .staircase(&m, 1);
             assert_eq!(fast.pore, m.pore);
         }
         let lone = crate::geom::linear(dims, 2, 2, 2);

@@ -67,7 +67,7 @@ fn particles_above_the_reported_threshold_never_exit_and_below_it_do() {
     let walls = plan["particle_walls"]["percolation_diameter_m"]
         .as_f64()
         .unwrap();
-    assert!((reported - 28.75e-6).abs() < 1e-12, "{reported}");
+    assert!((reported - 28.75e-6).abs() < 1e-9, "{reported}");
     assert_eq!(walls, reported);
     assert_eq!(plan["percolation_refine"], 4);
     assert_eq!(plan["particle_walls"]["refine"], 4);

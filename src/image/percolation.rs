@@ -42,7 +42,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::geom::{unlinear, volume, Axis};
+use crate::geom::{unlinear, volume, Axis, Dims};
 use crate::image::components::{check_mask, MaskError};
 use crate::image::distance::{pore_squared_distance, Outside};
 use crate::image::voxel::PoreMask;
@@ -258,6 +258,69 @@ pub fn percolation_diameter_from(
         }
     }
     Ok(None)
+}
+
+/// The bottleneck of a sweep with real keys: voxels `always_on` are switched on first, then the
+/// voxels of `ranked` (linear index, key), in order of decreasing key, each joined with its
+/// switched-on 26 neighbours and, on the inlet / outlet face of `axis`, with those faces; the
+/// key at which inlet and outlet first join (`None`: they never do). `ranked` must be sorted by
+/// decreasing key.
+pub(crate) fn bottleneck_of_ranked(
+    dims: Dims,
+    axis: Axis,
+    always_on: impl Iterator<Item = usize>,
+    ranked: &[(usize, f32)],
+) -> Option<f32> {
+    let n = volume(dims);
+    const OFF: u32 = u32::MAX;
+    let (inlet, outlet) = (n as u32, n as u32 + 1);
+    let mut parent = vec![OFF; n + 2];
+    parent[inlet as usize] = inlet;
+    parent[outlet as usize] = outlet;
+    let a = axis.index();
+    let strides = [1isize, dims[0] as isize, (dims[0] * dims[1]) as isize];
+    let neighbours: Vec<(isize, [isize; 3])> = (0..27)
+        .map(|m| [m % 3 - 1, (m / 3) % 3 - 1, m / 9 - 1])
+        .filter(|o| *o != [0, 0, 0])
+        .map(|o| (o[0] * strides[0] + o[1] * strides[1] + o[2] * strides[2], o))
+        .collect();
+    let switch_on = |parent: &mut Vec<u32>, pu: usize| {
+        let p = pu as u32;
+        parent[pu] = p;
+        let c = unlinear(dims, pu);
+        for &(off, o) in &neighbours {
+            if (0..3).all(|t| {
+                let x = c[t] as isize + o[t];
+                x >= 0 && x < dims[t] as isize
+            }) {
+                let q = (pu as isize + off) as usize;
+                if parent[q] != OFF {
+                    union(parent, p, q as u32);
+                }
+            }
+        }
+        if c[a] == 0 {
+            union(parent, p, inlet);
+        }
+        if c[a] + 1 == dims[a] {
+            union(parent, p, outlet);
+        }
+    };
+    for pu in always_on {
+        switch_on(&mut parent, pu);
+    }
+    let mut at = 0;
+    while at < ranked.len() {
+        let key = ranked[at].1;
+        while at < ranked.len() && ranked[at].1 == key {
+            switch_on(&mut parent, ranked[at].0);
+            at += 1;
+        }
+        if find(&mut parent, inlet) == find(&mut parent, outlet) {
+            return Some(key);
+        }
+    }
+    None
 }
 
 /// A raw pointer shared by tasks that write disjoint elements.

@@ -143,6 +143,66 @@ fn refined_level<T: Send>(
     (fine, out)
 }
 
+/// The level of [`smoothed_surface`] at any point: the larger of the smoothed (σ) and the
+/// unsmoothed pore indicator of the image, each interpolated trilinearly between the voxel
+/// centres (clamped to the outermost centres, as the refined grids are); the surface is its
+/// ½-level set. Holds the smoothed field, 4 bytes an image voxel.
+pub struct SurfaceLevel<'a> {
+    mask: &'a PoreMask,
+    smooth: Vec<f32>,
+}
+
+impl<'a> SurfaceLevel<'a> {
+    pub fn new(mask: &'a PoreMask, sigma: f64) -> Self {
+        let indicator: Vec<f64> = mask.pore.iter().map(|&p| f64::from(u8::from(p))).collect();
+        let smooth = gaussian(&indicator, mask.dims, sigma)
+            .into_iter()
+            .map(|v| v as f32)
+            .collect();
+        SurfaceLevel { mask, smooth }
+    }
+
+    /// The level at `x`, in image voxel units from the image's corner (voxel centres at
+    /// i + ½). Above ½ in the pore.
+    pub fn at(&self, x: [f64; 3]) -> f64 {
+        let d = self.mask.dims;
+        let mut i0 = [0usize; 3];
+        let mut f = [0.0f64; 3];
+        let mut step = [0usize; 3];
+        for a in 0..3 {
+            if d[a] < 2 {
+                continue;
+            }
+            let g = (x[a] - 0.5).clamp(0.0, (d[a] - 1) as f64);
+            let i = (g.floor() as usize).min(d[a] - 2);
+            i0[a] = i;
+            f[a] = g - i as f64;
+            step[a] = 1;
+        }
+        let pore = &self.mask.pore;
+        let (mut smooth, mut binary) = (0.0, 0.0);
+        for corner in 0..8 {
+            let o = [corner & 1, (corner >> 1) & 1, corner >> 2];
+            let mut w = 1.0;
+            for a in 0..3 {
+                w *= if o[a] == 1 { f[a] } else { 1.0 - f[a] };
+            }
+            if w == 0.0 {
+                continue;
+            }
+            let l = linear(
+                d,
+                i0[0] + o[0] * step[0],
+                i0[1] + o[1] * step[1],
+                i0[2] + o[2] * step[2],
+            );
+            smooth += w * f64::from(self.smooth[l]);
+            binary += w * f64::from(u8::from(pore[l]));
+        }
+        smooth.max(binary)
+    }
+}
+
 /// The pore space of `mask` on a grid `refine` times finer per axis, with the voxel staircase
 /// smoothed away: the pore indicator (1 in pore, 0 in solid) is smoothed with a Gaussian of
 /// `sigma` image voxels ([`gaussian`], mirrored at the box faces, so a face stays a flat cut),

@@ -91,10 +91,11 @@ pub struct ParticlesSection {
     #[serde(default = "default_contact_step_fraction")]
     pub contact_step_fraction: f64,
     /// The particles' walls on a grid this many times finer than the image (1 to 8), built from
-    /// the smoothed pore space so that particles near the voxel size do not rest on the voxel
-    /// staircase; 1 is the image grid itself. Absent: the smallest refinement that leaves steps
-    /// of at most a quarter particle radius (at most 4, within 512 MiB), which results.json
-    /// reports as `filtration.work.wall_refine`.
+    /// the flow's pore surface (`flow.surface`) so that particles near the voxel size do not rest
+    /// on the voxel staircase; 1 is the image grid itself. Absent: the refinement the straining
+    /// threshold is reported at (4, less where the fine grid would exceed 2²⁸ voxels, 1 GiB),
+    /// so that the walls are the geometry `inspect` and `plan` report; results.json reports it as
+    /// `filtration.work.wall_refine`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wall_refine: Option<usize>,
     /// Wall correction of the drag: "auto" (default), "none" or "faxen" (Faxén's parallel-wall

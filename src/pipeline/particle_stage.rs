@@ -16,8 +16,8 @@ use crate::coupling::openfoam::{FoamSolveRecord, OpenfoamFlow};
 use crate::coupling::run::{run_loop_from, AtBoundary, IntervalRecord, LoopState, Schedule};
 use crate::coupling::{FlowSolver, ParticleSolver, ParticleWork};
 use crate::geom::Axis;
-use crate::image::distance::{pore_distance, pore_squared_distance, Outside};
-use crate::image::percolation::percolation_diameter_from;
+use crate::image::distance::{pore_distance, Outside};
+use crate::image::surface_percolation::{surface_percolation, PoreSurface};
 use crate::image::voxel::PoreMask;
 use crate::liggghts::{ExchangeStats, LiggghtsParticles, LiggghtsSetup};
 use crate::native::dem::{
@@ -57,16 +57,20 @@ pub fn wall_refine_of(fluid: &PoreMask, particles: &ParticlePlan) -> usize {
 }
 
 /// The particles' straining threshold along `axis`, m: the percolation diameter of the pore
-/// space their walls bound (`walls`, from `native::dem::wall_mask`; the side walls are added
-/// as the DEM's), the largest sphere whose centre can cross from inlet to outlet where it fits.
-/// `None` when that pore space does not percolate. `plan` and the run report this value, and
-/// d/d_perc is taken against it.
-pub fn wall_percolation_diameter(walls: &PoreMask, axis: Axis) -> Result<Option<f64>> {
-    let sq = pore_squared_distance(walls, Outside::Open)
-        .context("particles: distance map of the walls' pore space")?;
-    Ok(percolation_diameter_from(walls, &sq, axis)
-        .context("particles: percolation diameter of the walls' pore space")?
-        .map(|p| p.diameter_m))
+/// space their walls bound (`surface` around `fluid` on the grid `refine` times finer, the
+/// pore space `native::dem::wall_mask` builds; the side walls are added as the DEM's), taken as
+/// `inspect` takes it (`image::surface_percolation`), the largest sphere whose centre can
+/// cross from inlet to outlet where it fits. `None` when that pore space does not percolate.
+/// `plan` and the run report this value beside the image's analysis.
+pub fn wall_percolation_diameter(
+    fluid: &PoreMask,
+    refine: usize,
+    surface: PoreSurface,
+    axis: Axis,
+) -> Result<Option<f64>> {
+    let p = surface_percolation(fluid, surface, refine, &[axis])
+        .context("particles: percolation diameter of the walls' pore space")?;
+    Ok(p.diameters[axis.index()].map(|p| p.diameter_m))
 }
 
 /// The wall correction of the drag for particles in the percolating pore space `fluid` along
@@ -188,7 +192,12 @@ pub fn run_particles(
         flow_plan.surface.pore_surface(),
     )
     .context("particles: pore walls")?;
-    let wall_percolation_diameter_m = wall_percolation_diameter(&wall_space, axis)?;
+    let wall_percolation_diameter_m = wall_percolation_diameter(
+        fluid,
+        schedule.wall_refine,
+        flow_plan.surface.pore_surface(),
+        axis,
+    )?;
     let walls = WallField::from_mask_closed(&wall_space, axis).context("particles: pore walls")?;
     drop(wall_space);
     let mut dem = particles.dem.clone();

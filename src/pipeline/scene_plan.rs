@@ -143,16 +143,18 @@ pub fn scene_plan(plan: &Plan) -> Result<ScenePlan> {
     // The walls the particles will meet: the same surface, on their own grid (the same one
     // unless particles.wall_refine says otherwise); their threshold is reported beside it.
     let wall_refine = super::particle_stage::wall_refine_of(&space.fluid, particles);
-    let walls =
-        crate::native::dem::wall_mask(&space.fluid, wall_refine, plan.flow.surface.pore_surface())
-            .context("particles: pore walls")?;
-    let percolation = super::particle_stage::wall_percolation_diameter(&walls, axis)?
-            .with_context(|| {
-                format!(
-                    "{}: the particles' walls (smoothed, {wall_refine}x finer) do not percolate along {axis}",
-                    plan.source.display()
-                )
-            })?;
+    let percolation = super::particle_stage::wall_percolation_diameter(
+        &space.fluid,
+        wall_refine,
+        plan.flow.surface.pore_surface(),
+        axis,
+    )?
+    .with_context(|| {
+        format!(
+            "{}: the particles' walls ({wall_refine}x finer than the image) do not percolate along {axis}",
+            plan.source.display()
+        )
+    })?;
     let pore_velocity = particles.darcy_velocity / summary.connected_porosity;
     let inputs = SceneInputs {
         voxel_size: loaded.mask.voxel_size,

@@ -17,5 +17,10 @@ name: hard-clog
 seed: 29
 image: { path: sieve.mhd, pore_label: 0 }
 flow: { solver: native, axis: x }
-particles: { diameter: 16 um, concentration: 10 %, gravity: false }
+# wall_refine 1: the particles' walls on the image's voxels, where a particle resting on a hole
+# overlaps the plate enough for the painting (a voxel turns solid when half covered) to seal it.
+# On the default walls (the smoothed surface 4× finer) a 16 µm sphere sinks only 0.06 µm into a
+# 2 µm hole, the hole voxel is never half covered, and 20 PV end with k = 9.4 mD, not 0
+# (session 9): the painting rule, not the walls, decides whether a strained particle seals.
+particles: { diameter: 16 um, concentration: 10 %, gravity: false, wall_refine: 1 }
 coupling: { darcy_velocity: 1 mm/s, pore_volumes: 20 }

@@ -4,7 +4,7 @@
 # Must show: runs to the end, no NaN, exact mass balance, bounded energy; both classes injected
 # in the set proportion (binomial); the large ones retained far more often than the small.
 # Grains: cases/hard/images/grains40.mhd (40³ voxels of 5 µm, porosity 0.367, percolation
-# diameter along x 24.37 µm from `poretrap inspect`), made by
+# diameter along x 25.04 µm from `poretrap inspect`), made by
 #   poretrap generate grains --dims 40,40,40 --porosity 0.35 --radius 6 --seed 3 \
 #       --voxel-size 5um --out cases/hard/images/grains40.mhd
 version: 1

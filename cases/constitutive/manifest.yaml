@@ -1,7 +1,7 @@
 # The constitutive study (issue 17): is the rate of entrapment T = λ(σ) u c? An 80³ sub-volume
 # of the Berea 200³ crop (voxels [60, 140) of it on every axis, porosity 0.243, percolation
-# diameter along x 29.48 µm from `poretrap plan`: the flow's smoothed surface 4× finer than the
-# image, which the particles' walls are), 25 µm quartz particles (d/d_perc = 0.85: straining
+# diameter along x 30.33 µm from `poretrap plan`: the flow's smoothed surface 4× finer than the
+# image, which the particles' walls are), 25 µm quartz particles (d/d_perc = 0.82: straining
 # and bridging), gravity on, three pore volumes per run. results/ is stale: it was computed
 # with 18 µm particles against the image's 20.84 µm, on the voxel-staircase flow. The
 # concentration and the Darcy velocity below are replaced by the grid's:

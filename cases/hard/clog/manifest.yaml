@@ -1,6 +1,6 @@
 # Hard case: a sample that clogs completely (issue 8 item 3).
 # An open box (48 × 32 × 32 voxels of 2 µm) with a plate across it at x = 48–56 µm, pierced by
-# 2 × 2 square holes of one voxel (2 µm; percolation diameter 0.91 µm on the flow's smoothed
+# 2 × 2 square holes of one voxel (2 µm; percolation diameter 0.95 µm on the flow's smoothed
 # surface, whose trilinear corners round a one-voxel hole), made by
 #   poretrap generate sieve --dims 48,32,32 --plate-at 24 --thickness 4 --hole 1 \
 #       --holes-per-side 2 --voxel-size 2um --out cases/hard/clog/sieve.mhd

@@ -80,11 +80,11 @@ fn throat_resolution(plan: &Plan, summary: &PoreSpaceSummary) -> Vec<ThroatResol
                     if plan.flow.surface == FlowSurface::Smoothed =>
                 {
                     format!(
-                        "smoothed surface (sigma {SURFACE_SMOOTHING_VOXELS} voxel), walls inside the voxels, plane-gap coefficients: {n:.1}-cell throats within a few per cent of the same surface refined (Berea 40^3, throat 5.5 cells: +2.7 % against refine 4); run reports its own estimate"
+                        "smoothed surface (sigma {SURFACE_SMOOTHING_VOXELS} voxel), walls inside the voxels, plane-gap coefficients: {n:.1}-cell throats within a few per cent of the same surface refined (Berea 40^3, throat 5.7 cells: +2.7 % against refine 4); run reports its own estimate"
                     )
                 }
                 (Some(n), WallClosure::LocalDuct) => format!(
-                    "local-duct wall closure: a straight throat is exact at any width; steps and turns of {n:.1}-cell throats leave a few per cent (Berea 40^3, throat 5.5 cells: +3 %); run reports its own estimate"
+                    "local-duct wall closure: a straight throat is exact at any width; steps and turns of {n:.1}-cell throats leave a few per cent (Berea 40^3, throat 5.7 cells: +3 %); run reports its own estimate"
                 ),
                 (Some(n), WallClosure::Linear) => format!(
                     "linear wall closure: a square duct {n:.1} cells across is about {:+.0} % too conductive (+78 % at 2, +22 % at 4, +10 % at 6); consider flow.wall_closure: local_duct",

@@ -207,46 +207,15 @@ pub fn percolation_diameter_from(
     }
 
     // Sweep.
-    const OFF: u32 = u32::MAX;
-    let inlet = n as u32;
-    let outlet = n as u32 + 1;
-    let mut parent = vec![OFF; n + 2];
-    parent[inlet as usize] = inlet;
-    parent[outlet as usize] = outlet;
-    // The 26 neighbours (face, edge and corner), as linear offsets with their steps.
-    let strides = [1isize, dims[0] as isize, (dims[0] * dims[1]) as isize];
-    let neighbours: Vec<(isize, [isize; 3])> = (0..27)
-        .map(|m| [m % 3 - 1, (m / 3) % 3 - 1, m / 9 - 1])
-        .filter(|o| *o != [0, 0, 0])
-        .map(|o| (o[0] * strides[0] + o[1] * strides[1] + o[2] * strides[2], o))
-        .collect();
+    let mut sweep = Sweep::new(dims, axis);
     for kk in (0..=max_key).rev() {
         if count[kk] == 0 {
             continue;
         }
         for &p in &order[start[kk]..start[kk] + count[kk]] {
-            let pu = p as usize;
-            parent[pu] = p;
-            let c = unlinear(dims, pu);
-            for &(off, o) in &neighbours {
-                if (0..3).all(|t| {
-                    let x = c[t] as isize + o[t];
-                    x >= 0 && x < dims[t] as isize
-                }) {
-                    let q = (pu as isize + off) as usize;
-                    if parent[q] != OFF {
-                        union(&mut parent, p, q as u32);
-                    }
-                }
-            }
-            if c[a] == 0 {
-                union(&mut parent, p, inlet);
-            }
-            if c[a] + 1 == dims[a] {
-                union(&mut parent, p, outlet);
-            }
+            sweep.switch_on(p as usize);
         }
-        if find(&mut parent, inlet) == find(&mut parent, outlet) {
+        if sweep.joined() {
             let d = (kk as f64).sqrt();
             let diameter = 2.0 * (d - 0.5);
             return Ok(Some(PercolationDiameter {
@@ -271,56 +240,90 @@ pub(crate) fn bottleneck_of_ranked(
     always_on: impl Iterator<Item = usize>,
     ranked: &[(usize, f32)],
 ) -> Option<f32> {
-    let n = volume(dims);
-    const OFF: u32 = u32::MAX;
-    let (inlet, outlet) = (n as u32, n as u32 + 1);
-    let mut parent = vec![OFF; n + 2];
-    parent[inlet as usize] = inlet;
-    parent[outlet as usize] = outlet;
-    let a = axis.index();
-    let strides = [1isize, dims[0] as isize, (dims[0] * dims[1]) as isize];
-    let neighbours: Vec<(isize, [isize; 3])> = (0..27)
-        .map(|m| [m % 3 - 1, (m / 3) % 3 - 1, m / 9 - 1])
-        .filter(|o| *o != [0, 0, 0])
-        .map(|o| (o[0] * strides[0] + o[1] * strides[1] + o[2] * strides[2], o))
-        .collect();
-    let switch_on = |parent: &mut Vec<u32>, pu: usize| {
-        let p = pu as u32;
-        parent[pu] = p;
-        let c = unlinear(dims, pu);
-        for &(off, o) in &neighbours {
-            if (0..3).all(|t| {
-                let x = c[t] as isize + o[t];
-                x >= 0 && x < dims[t] as isize
-            }) {
-                let q = (pu as isize + off) as usize;
-                if parent[q] != OFF {
-                    union(parent, p, q as u32);
-                }
-            }
-        }
-        if c[a] == 0 {
-            union(parent, p, inlet);
-        }
-        if c[a] + 1 == dims[a] {
-            union(parent, p, outlet);
-        }
-    };
-    for pu in always_on {
-        switch_on(&mut parent, pu);
+    let mut sweep = Sweep::new(dims, axis);
+    for p in always_on {
+        sweep.switch_on(p);
     }
     let mut at = 0;
     while at < ranked.len() {
         let key = ranked[at].1;
         while at < ranked.len() && ranked[at].1 == key {
-            switch_on(&mut parent, ranked[at].0);
+            sweep.switch_on(ranked[at].0);
             at += 1;
         }
-        if find(&mut parent, inlet) == find(&mut parent, outlet) {
+        if sweep.joined() {
             return Some(key);
         }
     }
     None
+}
+
+/// The union-find of a sweep: voxels switched on one by one, each joined with its switched-on
+/// 26 neighbours (face, edge and corner) and, on the inlet / outlet face of the axis, with two
+/// virtual nodes for those faces.
+struct Sweep {
+    dims: Dims,
+    axis: usize,
+    parent: Vec<u32>,
+    inlet: u32,
+    outlet: u32,
+    /// Linear offset and step of each of the 26 neighbours.
+    neighbours: Vec<(isize, [isize; 3])>,
+}
+
+impl Sweep {
+    const OFF: u32 = u32::MAX;
+
+    fn new(dims: Dims, axis: Axis) -> Sweep {
+        let n = volume(dims);
+        let (inlet, outlet) = (n as u32, n as u32 + 1);
+        let mut parent = vec![Self::OFF; n + 2];
+        parent[inlet as usize] = inlet;
+        parent[outlet as usize] = outlet;
+        let strides = [1isize, dims[0] as isize, (dims[0] * dims[1]) as isize];
+        let neighbours = (0..27)
+            .map(|m| [m % 3 - 1, (m / 3) % 3 - 1, m / 9 - 1])
+            .filter(|o| *o != [0, 0, 0])
+            .map(|o| (o[0] * strides[0] + o[1] * strides[1] + o[2] * strides[2], o))
+            .collect();
+        Sweep {
+            dims,
+            axis: axis.index(),
+            parent,
+            inlet,
+            outlet,
+            neighbours,
+        }
+    }
+
+    fn switch_on(&mut self, pu: usize) {
+        let (dims, a) = (self.dims, self.axis);
+        let p = pu as u32;
+        self.parent[pu] = p;
+        let c = unlinear(dims, pu);
+        for &(off, o) in &self.neighbours {
+            if (0..3).all(|t| {
+                let x = c[t] as isize + o[t];
+                x >= 0 && x < dims[t] as isize
+            }) {
+                let q = (pu as isize + off) as usize;
+                if self.parent[q] != Self::OFF {
+                    union(&mut self.parent, p, q as u32);
+                }
+            }
+        }
+        if c[a] == 0 {
+            union(&mut self.parent, p, self.inlet);
+        }
+        if c[a] + 1 == dims[a] {
+            union(&mut self.parent, p, self.outlet);
+        }
+    }
+
+    /// Inlet and outlet are joined.
+    fn joined(&mut self) -> bool {
+        find(&mut self.parent, self.inlet) == find(&mut self.parent, self.outlet)
+    }
 }
 
 /// A raw pointer shared by tasks that write disjoint elements.

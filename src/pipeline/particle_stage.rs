@@ -106,7 +106,10 @@ pub struct ParticleOutcome {
 /// or LIGGGHTS (its case in `out`/cases/liggghts), from its checkpoint when resuming (native
 /// flow + native DEM only: the external solvers cannot checkpoint). The clean flow is always
 /// solved afresh (a cold start: the same bits as the first run) since the injector and the
-/// clean-bed outputs derive from it.
+/// clean-bed outputs derive from it. `analysed`: the straining threshold the pore-space analysis
+/// took on `fluid` along `axis` and its refinement; the walls' is the same number when their
+/// grid is (the default), and is not taken again.
+#[allow(clippy::too_many_arguments)]
 pub fn run_particles(
     fluid: &PoreMask,
     flow_plan: &FlowPlan,
@@ -115,6 +118,7 @@ pub fn run_particles(
     name: &str,
     out: &Path,
     checkpoints: &CheckpointOptions,
+    analysed: Option<(usize, f64)>,
 ) -> Result<ParticleOutcome> {
     // external solvers' case folders, kept to rerun by hand
     let cases_dir = &out.join("cases");
@@ -192,12 +196,15 @@ pub fn run_particles(
         flow_plan.surface.pore_surface(),
     )
     .context("particles: pore walls")?;
-    let wall_percolation_diameter_m = wall_percolation_diameter(
-        fluid,
-        schedule.wall_refine,
-        flow_plan.surface.pore_surface(),
-        axis,
-    )?;
+    let wall_percolation_diameter_m = match analysed {
+        Some((refine, d)) if refine == schedule.wall_refine => Some(d),
+        _ => wall_percolation_diameter(
+            fluid,
+            schedule.wall_refine,
+            flow_plan.surface.pore_surface(),
+            axis,
+        )?,
+    };
     let walls = WallField::from_mask_closed(&wall_space, axis).context("particles: pore walls")?;
     drop(wall_space);
     let mut dem = particles.dem.clone();

@@ -129,6 +129,7 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
             .fluid(axis)
             .with_context(|| format!("{}: flow.axis", plan.source.display()))?;
         let summary = shared.summary(axis);
+        let percolation_refine = shared.surface().1;
         if index + 1 == axes_total {
             analysis = None;
         }
@@ -157,6 +158,7 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
                     &plan.name,
                     out,
                     &checkpoints,
+                    dperc.map(|d| (percolation_refine, d)),
                 )?;
                 // events.csv and tables/intervals.csv were written as the run went
                 timings.particles += t.elapsed().as_secs_f64();

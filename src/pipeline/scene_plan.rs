@@ -143,12 +143,17 @@ pub fn scene_plan(plan: &Plan) -> Result<ScenePlan> {
     // The walls the particles will meet: the same surface, on their own grid (the same one
     // unless particles.wall_refine says otherwise); their threshold is reported beside it.
     let wall_refine = super::particle_stage::wall_refine_of(&space.fluid, particles);
-    let percolation = super::particle_stage::wall_percolation_diameter(
-        &space.fluid,
-        wall_refine,
-        plan.flow.surface.pore_surface(),
-        axis,
-    )?
+    // the analysis's own number when the walls are on its grid (the default)
+    let percolation = if wall_refine == percolation_refine {
+        Some(surface_percolation)
+    } else {
+        super::particle_stage::wall_percolation_diameter(
+            &space.fluid,
+            wall_refine,
+            plan.flow.surface.pore_surface(),
+            axis,
+        )?
+    }
     .with_context(|| {
         format!(
             "{}: the particles' walls ({wall_refine}x finer than the image) do not percolate along {axis}",

@@ -170,9 +170,9 @@ pub fn run_loop_from(
             .sum();
         if (retained_volume - state.painted_volume) > schedule.flow_update * pore_volume {
             let (painted, n) = paint_spheres(clean, &retained);
-            match PoreSpace::analyse(&painted, schedule.axis) {
-                Ok(space) => {
-                    flow = flow_solver.solve(&space.fluid)?;
+            match PoreSpace::percolating_fluid(&painted, schedule.axis) {
+                Ok(fluid) => {
+                    flow = flow_solver.solve(&fluid)?;
                     state.flow_solves += 1;
                     max_fluid_speed = match (max_fluid_speed, flow.max_speed()) {
                         (Some(a), Some(b)) => Some(a.max(b)),

@@ -129,6 +129,18 @@ impl PoreAnalysis {
     /// Labels `mask` and takes the percolation diameters on `surface`. Errors: an inconsistent
     /// mask, or no pore voxels.
     pub fn new(mask: &PoreMask, surface: PoreSurface) -> Result<PoreAnalysis, PoreSpaceError> {
+        Self::along(mask, surface, &Axis::ALL)
+    }
+
+    /// As [`PoreAnalysis::new`], with the percolation diameters taken along `axes` only (`None`
+    /// along the others; the porosity split is along all three): a run flows along its own axes,
+    /// and on a 200³ image each axis's sweep of the 3× staircase costs about as much as the
+    /// staircase and its distance transform.
+    pub fn along(
+        mask: &PoreMask,
+        surface: PoreSurface,
+        axes: &[Axis],
+    ) -> Result<PoreAnalysis, PoreSpaceError> {
         let labels = RunLabels::new(mask)?;
         if labels.components().is_empty() {
             return Err(PoreSpaceError::NoPore);
@@ -137,7 +149,7 @@ impl PoreAnalysis {
         let refine = surface_refine(mask.dims);
         let percolating: Vec<Axis> = Axis::ALL
             .into_iter()
-            .filter(|&a| stats.get(a).connected_porosity > 0.0)
+            .filter(|&a| axes.contains(&a) && stats.get(a).connected_porosity > 0.0)
             .collect();
         // (cluster, its diameters along every percolating axis)
         let mut done: Vec<(Vec<bool>, [Option<PercolationDiameter>; 3])> = Vec::new();
@@ -212,6 +224,25 @@ impl PoreAnalysis {
 }
 
 impl PoreSpace {
+    /// The pore voxels of `mask` connected to both the inlet and the outlet face of `axis` (the
+    /// [`PoreSpace::fluid`] of [`PoreSpace::analyse`] without its distance transform and
+    /// percolation sweeps: what the clogging loop re-solves in), or why there are none.
+    pub fn percolating_fluid(mask: &PoreMask, axis: Axis) -> Result<PoreMask, PoreSpaceError> {
+        let labels = RunLabels::new(mask)?;
+        if labels.components().is_empty() {
+            return Err(PoreSpaceError::NoPore);
+        }
+        if !labels.components().iter().any(|c| c.spans(axis)) {
+            let stats = PerAxis::from_fn(|a| labels.stats(a));
+            return Err(not_percolating(&labels, &stats, axis));
+        }
+        Ok(PoreMask::new(
+            mask.dims,
+            mask.voxel_size,
+            labels.select(|c| c.spans(axis)),
+        ))
+    }
+
     /// Analyses `mask` for flow along `axis`. Errors: an inconsistent mask, no pore voxels, or a
     /// pore space that does not percolate along `axis`.
     pub fn analyse(mask: &PoreMask, axis: Axis) -> Result<PoreSpace, PoreSpaceError> {
@@ -445,5 +476,49 @@ mod tests {
             let want = pore_distance(&m, Outside::FeatureOnSides(axis)).unwrap();
             assert_eq!(ps.distance, want);
         }
+    }
+
+    #[test]
+    fn the_clogging_loops_fluid_is_the_analysed_one() {
+        // a duct along x with a dead-end branch and an isolated pore
+        let mut d = square_duct(3, 10, 1e-6).unwrap();
+        d.pore[linear(d.dims, 4, 0, 2)] = true;
+        d.pore[linear(d.dims, 7, 4, 4)] = true;
+        let fluid = PoreSpace::percolating_fluid(&d, Axis::X).unwrap();
+        assert_eq!(
+            fluid.pore,
+            PoreSpace::analyse(&d, Axis::X).unwrap().fluid.pore
+        );
+        assert_eq!(fluid.pore.iter().filter(|&&p| p).count(), 91);
+        for axis in [Axis::Y, Axis::Z] {
+            assert_eq!(
+                PoreSpace::percolating_fluid(&d, axis)
+                    .unwrap_err()
+                    .to_string(),
+                PoreSpace::analyse(&d, axis).unwrap_err().to_string()
+            );
+        }
+    }
+
+    #[test]
+    fn an_analysis_along_one_axis_leaves_the_others_untaken() {
+        let m = PoreMask::new([8, 8, 8], 1e-6, vec![true; 512]);
+        let surface = PoreSurface::Voxels;
+        let all = PoreAnalysis::new(&m, surface).unwrap();
+        let x = PoreAnalysis::along(&m, surface, &[Axis::X]).unwrap();
+        assert_eq!(x.percolation().x, all.percolation().x);
+        assert!(all.percolation().y.is_some());
+        assert_eq!(x.percolation().y, None);
+        assert_eq!(x.percolation().z, None);
+        let s = x.summary(Axis::X);
+        assert_eq!(
+            s.percolating,
+            PerAxis {
+                x: true,
+                y: true,
+                z: true
+            }
+        );
+        assert_eq!(s.connected_porosity, 1.0);
     }
 }

@@ -207,9 +207,14 @@ fn write_tables(dir: &Path, a: &Analysis) -> Result<()> {
         (
             "permeability.csv",
             csv(
-                "time_s,pore_volumes,sigma_painted,k_over_k0",
+                "time_s,pore_volumes,retained,sigma,sigma_painted,k_over_k0",
                 &f.lambda.beta.table,
-                |p| format!("{:e},{:.6},{:e},{:.8}", p.time_s, p.pore_volumes, p.sigma_painted, p.k_over_k0),
+                |p| {
+                    format!(
+                        "{:e},{:.6},{},{:e},{:e},{:.8}",
+                        p.time_s, p.pore_volumes, p.retained, p.sigma, p.sigma_painted, p.k_over_k0
+                    )
+                },
             ),
         ),
     ];

@@ -42,6 +42,8 @@ pub struct RunResults {
     pub porosity: f64,
     /// Connected porosity along the first flow axis.
     pub connected_porosity: f64,
+    /// The straining threshold along each flow axis of the run (`None` along an axis the run
+    /// does not flow along, or that does not percolate; `poretrap inspect` takes all three).
     pub percolation_diameter_m: PerAxis<Option<f64>>,
     /// Along the first flow axis.
     pub permeability: Permeability,
@@ -115,7 +117,7 @@ pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
     // last axis's solve.
     let stage = Stage::start("pore space");
     let mut analysis = Some(
-        PoreAnalysis::new(&mask, plan.flow.surface.pore_surface())
+        PoreAnalysis::along(&mask, plan.flow.surface.pore_surface(), &plan.flow.axes)
             .with_context(|| format!("{}: image", plan.source.display()))?,
     );
     timings.pore_space += stage.finish();

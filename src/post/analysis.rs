@@ -4,6 +4,7 @@
 //! records in, [`Analysis`] out.
 
 use super::agreement::{agreement, Agreement};
+use super::closure::{closure, Closure, ClosureInputs};
 use super::dbf_solver::{CoreFlood, CoreFloodResult, LambdaModel};
 use super::fit::fit_beta;
 use super::found::Found;
@@ -152,6 +153,8 @@ pub struct LambdaResults {
     pub lambda_of_sigma: LambdaOfSigma,
     pub beta: BetaResult,
     pub core_prediction: Found<CorePrediction>,
+    /// The DBF model at the sample's scale against the run's own effluent and k/k0 histories.
+    pub closure: Found<Closure>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -354,9 +357,9 @@ pub fn analyse(
     let table = lambda_windows(events, sample, &sigma_history, t_end, settings.windows);
     let fits = fit_windows(&table);
 
-    let k_points = permeability_points(intervals, sample);
+    let k_points = permeability_points(intervals, sample, v_particle);
     let resolves = k_points.len() - 1;
-    let sigma_k: Vec<f64> = k_points.iter().map(|p| p.sigma_painted).collect();
+    let sigma_k: Vec<f64> = k_points.iter().map(|p| p.sigma).collect();
     let k_ratio: Vec<f64> = k_points.iter().map(|p| p.k_over_k0).collect();
     let beta_fit = fit_beta(&sigma_k, &k_ratio);
     let beta = Found::from_option(beta_fit.map(|b| b.beta), || {
@@ -383,6 +386,13 @@ pub fn analyse(
         None => format!("No core prediction: {lambda_source}."),
     };
     let beta_value = beta.value().copied();
+    // The sample-scale model moves the particles at their own measured mean speed, so that its
+    // breakthrough is the run's (`dbf_solver`, module doc).
+    let sample_speed_ratio = if travel.speed_over_pore_velocity > 0.0 {
+        travel.speed_over_pore_velocity
+    } else {
+        1.0
+    };
     let sample_model = model.map(|m| {
         CoreFlood {
             length,
@@ -394,9 +404,29 @@ pub fn analyse(
             lambda: m,
             beta: beta_value.unwrap_or(0.0),
             cells: 100,
+            particle_speed_ratio: sample_speed_ratio,
         }
         .solve(1)
     });
+    let closure_check = match &sample_model {
+        Some(m) if t_end > 0.0 => {
+            let injected = last.map(|r| r.injected).unwrap_or(0) as f64;
+            Found::Value(closure(&ClosureInputs {
+                effluent: &effluent,
+                permeability: &k_points,
+                model: m,
+                particle_speed_ratio: sample_speed_ratio,
+                beta: beta_value,
+                injected_per_pore_volume: injected * sample.pore_volume_time_s / t_end,
+                particles_per_retained_m: if v_particle > 0.0 {
+                    sample.cross_section_m2 / v_particle
+                } else {
+                    0.0
+                },
+            }))
+        }
+        _ => Found::missing(format!("no model to check: {lambda_source}")),
+    };
     let (core_prediction, core) = match model {
         None => (Found::missing(lambda_source.clone()), None),
         Some(m) => {
@@ -412,6 +442,8 @@ pub fn analyse(
                 lambda: m,
                 beta: beta_value.unwrap_or(0.0),
                 cells: c.cells,
+                // the classical model: the core's particle speed is not the sample's to give
+                particle_speed_ratio: 1.0,
             };
             let every = (c.cells / 20).max(1);
             let r = flood.solve(every);
@@ -476,6 +508,7 @@ pub fn analyse(
                 beta_se,
             },
             core_prediction,
+            closure: closure_check,
         },
         pore_volumes_injected: t_end / sample.pore_volume_time_s,
         flow_solves: 1 + resolves,

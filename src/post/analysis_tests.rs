@@ -244,12 +244,14 @@ fn too_few_events_give_reasons_not_numbers() {
 fn beta_comes_from_the_re_solves() {
     let s = sample();
     let (events, mut intervals) = draw(&s, |_| 250.0, None, 1e-7, 200, 24.0, 8, 4);
-    // Two re-solves: painted σ = n·voxel³/V_b with k0/k = 1 + 200σ exactly.
+    // Two re-solves: σ of the particles retained at the re-solve (the DBF model's σ), k0/k =
+    // 1 + 200σ exactly; the painted voxels are fewer than the particles' volume.
     let beta = 200.0;
-    let voxel = s.voxel_size_m.powi(3);
+    let v = mean_particle_volume(&events);
     for (row, painted) in [(3usize, 400u64), (6, 1000)] {
+        let sigma = intervals[row].retained as f64 * v / s.bulk_volume();
+        assert!(sigma > 0.0);
         for r in &mut intervals[row..] {
-            let sigma = painted as f64 * voxel / s.bulk_volume();
             r.painted_voxels = painted;
             r.permeability_m2 = s.clean_permeability_m2 / (1.0 + beta * sigma);
         }
@@ -257,8 +259,11 @@ fn beta_comes_from_the_re_solves() {
     let a = analyse(&events, &intervals, &s, &PostSettings::default());
     let b = &a.filtration.lambda.beta;
     assert_eq!(b.table.len(), 3);
-    assert!((b.beta.value().unwrap() / beta - 1.0).abs() < 1e-9);
-    assert!(b.beta_se.value().unwrap().abs() < 1e-6);
+    let voxel = s.voxel_size_m.powi(3);
+    assert_eq!(b.table[1].sigma_painted, 400.0 * voxel / s.bulk_volume());
+    // k/k0 = 1 − 2e-9 here: 1/k − 1 keeps about seven digits
+    assert!((b.beta.value().unwrap() / beta - 1.0).abs() < 1e-6);
+    assert!(b.beta_se.value().unwrap().abs() < 1e-6 * beta);
     assert_eq!(a.filtration.flow_solves, 3);
 }
 

@@ -251,12 +251,12 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
     // k/k0 against σ with β.
     let kp = &f.lambda.beta.table;
     let mut series = vec![Series::new(
-        "flow re-solves (σ of painted voxels)",
-        kp.iter().map(|p| (p.sigma_painted, p.k_over_k0)).collect(),
+        "flow re-solves (σ of the retained particles)",
+        kp.iter().map(|p| (p.sigma, p.k_over_k0)).collect(),
         Mark::Points,
     )];
     if let Some(&beta) = f.lambda.beta.beta.value() {
-        let smax = kp.iter().map(|p| p.sigma_painted).fold(0.0, f64::max) * 1.1;
+        let smax = kp.iter().map(|p| p.sigma).fold(0.0, f64::max) * 1.1;
         series.push(Series::new(
             format!("k/k0 = 1/(1 + βσ), β = {beta:.1}"),
             (0..=40)
@@ -275,7 +275,7 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
         } else {
             Ok(chart(
                 &format!("{}: permeability damage", sample.name),
-                "σ (painted particle voxels / bulk volume)",
+                "σ (retained particle volume / bulk volume)",
                 "k / k0",
                 series,
                 false,

@@ -10,6 +10,18 @@
 //! λ). What the slug loses is added to the cell's σ, so particle volume is conserved to
 //! round-off: injected = exited + suspended + retained at every step. The state at step n
 //! represents time (n + ½)Δt, where the cell-mean retention equals the exact solution's.
+//!
+//! **Particles faster than the fluid.** Particles in a rock do not move at the pore velocity
+//! u/φ: the ones that cross travel the fast paths, and in the pore-scale runs their mean axial
+//! speed is α u/φ with α ≈ 2–3 (`travel::TravelSummary::speed_over_pore_velocity`). With c the
+//! flux concentration (particle flux over u) and λ captures per axial distance travelled (what
+//! the effluent and path-length estimators measure), the balance becomes
+//!
+//!     (φ/α) ∂c/∂t + u ∂c/∂x = −∂σ/∂t,   ∂σ/∂t = λ(σ) u c
+//!
+//! i.e. the same equations with the transport porosity φ/α in the accumulation term:
+//! breakthrough at T = 1/α pore volumes, the same plateau e^(−λL). [`CoreFlood::particle_speed_ratio`]
+//! is α (1: the classical model).
 
 /// The filtration coefficient as a function of retention, λ(σ), 1/m.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -58,6 +70,9 @@ pub struct CoreFlood {
     pub beta: f64,
     /// Grid cells along the core.
     pub cells: usize,
+    /// α: the particles' mean axial speed over the pore velocity u/φ (module doc; 1: they move
+    /// with the fluid).
+    pub particle_speed_ratio: f64,
 }
 
 /// Histories and final profiles of a core flood.
@@ -85,17 +100,28 @@ pub struct CoreFloodResult {
 impl CoreFlood {
     /// Time step of the characteristic grid, s.
     pub fn time_step(&self) -> f64 {
-        self.porosity * self.length / self.cells as f64 / self.darcy_velocity
+        self.transport_porosity() * self.length / self.cells as f64 / self.darcy_velocity
+    }
+
+    /// φ/α, the porosity of the accumulation term (module doc).
+    fn transport_porosity(&self) -> f64 {
+        let alpha = self.particle_speed_ratio;
+        if alpha > 0.0 && alpha.is_finite() {
+            self.porosity / alpha
+        } else {
+            self.porosity
+        }
     }
 
     /// Run the flood; `record_every` steps between history samples (≥ 1).
     pub fn solve(&self, record_every: usize) -> CoreFloodResult {
         let n = self.cells.max(1);
         let dx = self.length / n as f64;
-        let phi = self.porosity;
-        // Steps: one pore volume is n steps.
-        let steps = (self.total_pore_volumes * n as f64).round() as usize;
-        let injection_steps = (self.injection_pore_volumes * n as f64).round() as usize;
+        let phi = self.transport_porosity();
+        // Steps: one pore volume (of φ) is n φ/(φ/α) = n α steps.
+        let steps_per_pv = n as f64 * self.porosity / phi;
+        let steps = (self.total_pore_volumes * steps_per_pv).round() as usize;
+        let injection_steps = (self.injection_pore_volumes * steps_per_pv).round() as usize;
         let mut sigma = vec![0.0f64; n];
         // waiting[i]: concentration of the slug that has crossed cell i and will cross i + 1.
         let mut waiting = vec![0.0f64; n];
@@ -126,7 +152,7 @@ impl CoreFlood {
             out.exited += slug * c_out;
             if step % record_every == 0 || step + 1 == steps {
                 // After k = step + 1 steps the state is the solution at (k + ½)Δt.
-                out.pore_volumes.push((step as f64 + 1.5) / n as f64);
+                out.pore_volumes.push((step as f64 + 1.5) / steps_per_pv);
                 out.retained_history.push(sigma.iter().sum::<f64>() * dx);
                 out.effluent_ratio
                     .push(if self.c0 > 0.0 { c_out / self.c0 } else { 0.0 });
@@ -151,7 +177,7 @@ impl CoreFlood {
             return 0.0;
         }
         let predictor = c * (-self.lambda.at(sigma) * dx).exp();
-        let sigma_mid = sigma + 0.5 * self.porosity * (c - predictor);
+        let sigma_mid = sigma + 0.5 * self.transport_porosity() * (c - predictor);
         c * (-self.lambda.at(sigma_mid) * dx).exp()
     }
 }
@@ -172,6 +198,7 @@ mod tests {
             lambda,
             beta: 200.0,
             cells,
+            particle_speed_ratio: 1.0,
         }
     }
 
@@ -253,5 +280,29 @@ mod tests {
         let err = |cells: usize| (retained_at(cells) - reference).abs() / reference;
         let (e1, e2) = (err(100), err(200));
         assert!(e2 < e1 / 3.0, "errors {e1} {e2}: not second order");
+    }
+
+    #[test]
+    fn faster_particles_break_through_earlier_to_the_same_plateau() {
+        let mut f = flood(LambdaModel::Constant { lambda0: 20.0 }, 200);
+        f.particle_speed_ratio = 2.5;
+        f.injection_pore_volumes = 2.0;
+        let r = f.solve(1);
+        // breakthrough at T = 1/α = 0.4: nothing before, the plateau e^(−λL) after
+        let plateau = (-20.0f64 * 0.1).exp();
+        for (t, c) in r.pore_volumes.iter().zip(&r.effluent_ratio) {
+            if *t < 0.39 {
+                assert_eq!(*c, 0.0, "T = {t}");
+            } else if *t > 0.41 {
+                assert!((c / plateau - 1.0).abs() < 1e-12, "T = {t}: {c}");
+            }
+        }
+        assert!((r.pore_volumes.last().unwrap() - 2.0).abs() < 0.01);
+        // the flux formulation keeps the particle volume balance exact
+        let balance = r.injected - r.exited - r.suspended - r.retained;
+        assert!(balance.abs() <= 1e-13 * r.injected, "{balance}");
+        // injected volume is u c0 t per unit area, whatever α
+        let t = 2.0 * f.porosity * f.length / f.darcy_velocity;
+        assert!((r.injected / (f.darcy_velocity * f.c0 * t) - 1.0).abs() < 0.01);
     }
 }

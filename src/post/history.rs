@@ -226,25 +226,34 @@ pub fn rate_check(
     rows
 }
 
-/// k/k0 of the pore space after each re-solve against σ of the painted particles (painted
-/// voxel volume over the bulk volume); the clean bed is (0, 1). Clogged rows (k = 0) are left
-/// out.
+/// k/k0 of the pore space after each re-solve against σ, the retained particle volume over the
+/// bulk volume at that re-solve (the σ of the DBF model, PHYSICS.md §1, which β is fitted
+/// against), and against the voxel volume painted for those particles (less than σ: the parts
+/// of particles that overlap solid voxels paint nothing); the clean bed is (0, 1). Clogged rows
+/// (k = 0) are left out.
 #[derive(Clone, Debug, Serialize)]
 pub struct PermeabilityPoint {
     pub time_s: f64,
     pub pore_volumes: f64,
+    /// Particles retained (and painted) at this re-solve.
+    pub retained: u64,
+    pub sigma: f64,
     pub sigma_painted: f64,
     pub k_over_k0: f64,
 }
 
+/// The points of the interval table, `particle_volume` the mean retained particle volume, m³.
 pub fn permeability_points(
     intervals: &[IntervalRow],
     sample: &SampleInfo,
+    particle_volume: f64,
 ) -> Vec<PermeabilityPoint> {
     let voxel = sample.voxel_size_m.powi(3);
     let mut out = vec![PermeabilityPoint {
         time_s: 0.0,
         pore_volumes: 0.0,
+        retained: 0,
+        sigma: 0.0,
         sigma_painted: 0.0,
         k_over_k0: 1.0,
     }];
@@ -254,6 +263,8 @@ pub fn permeability_points(
             out.push(PermeabilityPoint {
                 time_s: r.time_s,
                 pore_volumes: r.pore_volumes,
+                retained: r.retained,
+                sigma: r.retained as f64 * particle_volume / sample.bulk_volume(),
                 sigma_painted: r.painted_voxels as f64 * voxel / sample.bulk_volume(),
                 k_over_k0: r.permeability_m2 / sample.clean_permeability_m2,
             });

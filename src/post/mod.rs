@@ -3,6 +3,7 @@
 pub mod agreement;
 pub mod analysis;
 pub mod charts;
+pub mod closure;
 pub mod compare;
 pub mod compare_series;
 pub mod constitutive;

@@ -234,13 +234,18 @@ pub fn report_markdown(
             .map(|t| format!("; the sample clogged at {t:.4} s"))
             .unwrap_or_default()
     );
-    let _ = writeln!(w, "| pore volumes | σ painted | k/k0 |");
-    let _ = writeln!(w, "|---:|---:|---:|");
+    let _ = writeln!(
+        w,
+        "σ is the retained particle volume over the bulk volume (the DBF model's σ, which β is \
+         fitted against); σ painted the voxel volume the flow lost to them.\n"
+    );
+    let _ = writeln!(w, "| pore volumes | retained | σ | σ painted | k/k0 |");
+    let _ = writeln!(w, "|---:|---:|---:|---:|---:|");
     for p in &l.beta.table {
         let _ = writeln!(
             w,
-            "| {:.2} | {:.3e} | {:.4} |",
-            p.pore_volumes, p.sigma_painted, p.k_over_k0
+            "| {:.2} | {} | {:.3e} | {:.3e} | {:.4} |",
+            p.pore_volumes, p.retained, p.sigma, p.sigma_painted, p.k_over_k0
         );
     }
     let _ = writeln!(
@@ -249,6 +254,53 @@ pub fn report_markdown(
         num(&l.beta.beta, |b| format!("{b:.1}")),
         num(&l.beta.beta_se, |b| format!("{b:.1}"))
     );
+    let _ = writeln!(w, "## Closure check\n");
+    match &l.closure {
+        Found::Value(c) => {
+            let _ = writeln!(w, "{}\n", c.verdict);
+            let _ = writeln!(
+                w,
+                "| pore volumes | outlet exits | 95 % interval | model |\n|---|---:|---:|---:|"
+            );
+            for b in &c.effluent {
+                let _ = writeln!(
+                    w,
+                    "| {:.2}–{:.2} | {} | {:.1}–{:.1} | {:.1}{} |",
+                    b.pv_from,
+                    b.pv_to,
+                    b.exited,
+                    b.interval.0,
+                    b.interval.1,
+                    b.predicted,
+                    if b.within { "" } else { " (outside)" }
+                );
+            }
+            if !c.permeability.is_empty() {
+                let _ = writeln!(
+                    w,
+                    "\n| pore volumes | retained (model) | k/k0 | counting interval | model 1/J |\n|---:|---:|---:|---:|---:|"
+                );
+                for p in &c.permeability {
+                    let _ = writeln!(
+                        w,
+                        "| {:.2} | {} ({:.0}) | {:.4} | {:.4}–{:.4} | {:.4}{} |",
+                        p.pore_volumes,
+                        p.retained,
+                        p.predicted_retained,
+                        p.k_over_k0,
+                        p.interval.0,
+                        p.interval.1,
+                        p.predicted,
+                        if p.within { "" } else { " (outside)" }
+                    );
+                }
+            }
+            let _ = writeln!(w);
+        }
+        Found::Missing { reason, .. } => {
+            let _ = writeln!(w, "No closure check: {reason}.\n");
+        }
+    }
     let _ = writeln!(w, "## Core-scale prediction\n");
     match &l.core_prediction {
         Found::Value(p) => {

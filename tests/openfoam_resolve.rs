@@ -92,7 +92,8 @@ fn warm_restart_after_deposition_saves_iterations() {
         "warm start {it_warm} iterations, cold {it_cold}"
     );
     // The second case starts from the first solution: its 0.orig/U is a nonuniform list.
-    assert_eq!(warm.solves[1].case_dir, root.join("warm_resolve1"));
-    let u0 = std::fs::read_to_string(warm.solves[1].case_dir.join("0.orig/U")).unwrap();
+    let second = warm.solves[1].case_dir.clone().unwrap();
+    assert_eq!(second, root.join("warm_resolve1"));
+    let u0 = std::fs::read_to_string(second.join("0.orig/U")).unwrap();
     assert!(u0.contains("internalField   nonuniform List<vector>"));
 }

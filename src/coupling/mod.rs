@@ -15,6 +15,7 @@ pub mod run;
 use crate::image::voxel::PoreMask;
 use crate::native::dem::{FluidVelocity, Mechanism, ParticleEvent, WallField};
 use anyhow::Result;
+use std::path::PathBuf;
 
 /// A solved flow as the particles see it.
 pub trait SolvedFlow: FluidVelocity {
@@ -40,6 +41,22 @@ pub fn speed_bound_of(u: impl Iterator<Item = [f64; 3]>) -> f64 {
         }
     }
     (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt()
+}
+
+/// One flow solve of a coupled run (tables/flow_solves_<axis>.csv): what a re-solve cost.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FlowSolveRecord {
+    /// Started from the previous solution.
+    pub warm_start: bool,
+    pub iterations: u64,
+    /// Permeability of the solved pore space, m².
+    pub permeability: f64,
+    /// Fluid cells (OpenFOAM: mesh cells).
+    pub cells: usize,
+    /// Wall time, s.
+    pub time_s: f64,
+    /// The external solver's case folder (kept to rerun by hand).
+    pub case_dir: Option<PathBuf>,
 }
 
 /// A flow solver the loop can call again after the pore space changed.

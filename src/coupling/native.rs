@@ -6,13 +6,17 @@ use super::native_state::{
     decode_field, decode_injector, decode_particles, encode_field, encode_injector,
     encode_particles,
 };
-use super::{Balance, FlowSolver, ParticleSnapshot, ParticleSolver, ParticleWork, SolvedFlow};
+use super::{
+    Balance, FlowSolveRecord, FlowSolver, ParticleSnapshot, ParticleSolver, ParticleWork,
+    SolvedFlow,
+};
 use crate::image::voxel::PoreMask;
 use crate::native::dem::{
     Dem, DemParams, FluidVelocity, Injector, ParticleEvent, ParticleSet, WallField,
 };
 use crate::native::stokes::{self, FluidField, StokesParams, VelocitySampler};
 use anyhow::{bail, Context, Result};
+use std::time::Instant;
 
 /// The Stokes solution scaled so that its Darcy velocity is the injection's (Stokes flow is
 /// linear in the drive: constant rate = the same field times Δp_needed/Δp_solved).
@@ -48,8 +52,10 @@ pub struct NativeFlow {
     last: Option<FluidField>,
     /// The first solve's field: the clean bed (results.json's k and vtk/flow are of it).
     clean: Option<FluidField>,
-    /// Iterations of every solve so far.
+    /// Iterations of every solve so far (kept in checkpoints).
     pub iterations: Vec<usize>,
+    /// This process's solves (a resumed run: since the resume), with their wall time.
+    pub solves: Vec<FlowSolveRecord>,
 }
 
 impl NativeFlow {
@@ -60,6 +66,7 @@ impl NativeFlow {
             last: None,
             clean: None,
             iterations: Vec::new(),
+            solves: Vec::new(),
         }
     }
 }
@@ -103,6 +110,7 @@ impl NativeFlow {
 
 impl FlowSolver for NativeFlow {
     fn solve(&mut self, fluid: &PoreMask) -> Result<Box<dyn SolvedFlow>> {
+        let clock = Instant::now();
         let field = stokes::solve(fluid, &self.params, self.last.as_ref(), &mut |_| {})
             .context("flow re-solve (native Stokes)")?;
         if !field.converged {
@@ -112,6 +120,14 @@ impl FlowSolver for NativeFlow {
             );
         }
         self.iterations.push(field.iterations);
+        self.solves.push(FlowSolveRecord {
+            warm_start: self.last.is_some(),
+            iterations: field.iterations as u64,
+            permeability: field.permeability_m2,
+            cells: fluid.pore.iter().filter(|&&p| p).count(),
+            time_s: clock.elapsed().as_secs_f64(),
+            case_dir: None,
+        });
         let flow = self.scaled(&field);
         if self.clean.is_none() {
             self.clean = Some(field.clone());

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use super::cell_flow::CellCentredFlow;
-use super::{FlowSolver, SolvedFlow};
+use super::{FlowSolveRecord, FlowSolver, SolvedFlow};
 use crate::foam::case::{write_case, CaseSpec, FoamCase};
 use crate::foam::run::{run_case, FlowResult, Openfoam, Progress, RunOptions};
 use crate::foam::tet_case::MeshRoute;
@@ -93,19 +93,6 @@ pub fn solve_case(
     })
 }
 
-/// One solve of the coupled run, for its tables and log.
-#[derive(Clone, Debug, PartialEq)]
-pub struct FoamSolveRecord {
-    pub case_dir: PathBuf,
-    pub iterations: u64,
-    pub warm_start: bool,
-    /// m²
-    pub permeability: f64,
-    pub cells: usize,
-    /// s
-    pub time_s: f64,
-}
-
 /// OpenFOAM as the coupling loop's flow solver, with warm starts between re-solves.
 pub struct OpenfoamFlow {
     foam: Openfoam,
@@ -117,7 +104,7 @@ pub struct OpenfoamFlow {
     /// Start every re-solve from rest (to measure what the warm start saves).
     pub cold: bool,
     /// Every solve so far, in order.
-    pub solves: Vec<FoamSolveRecord>,
+    pub solves: Vec<FlowSolveRecord>,
     /// The clean-bed solve, whole (the run's flow outputs are written from it).
     first: Option<FoamSolve>,
     /// Velocity and kinematic pressure per voxel of the latest solve (voxel route only).
@@ -173,8 +160,8 @@ impl FlowSolver for OpenfoamFlow {
         };
         let solve = solve_case(&self.foam, &dir, fluid, &self.spec, start, None, &what)?;
         let r = &solve.result;
-        let record = FoamSolveRecord {
-            case_dir: dir,
+        let record = FlowSolveRecord {
+            case_dir: Some(dir),
             iterations: r.iterations,
             warm_start: solve.warm_start,
             permeability: r.permeability,

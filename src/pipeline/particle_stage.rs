@@ -12,8 +12,9 @@ use super::particle_frames::FrameWriter;
 use super::plan::{FlowPlan, FlowSolverKind, ParticlePlan, ParticleSolverKind};
 use super::post_stage::SAMPLE_FILE;
 use crate::coupling::native::{NativeFlow, NativeParticles};
-use crate::coupling::openfoam::{FoamSolveRecord, OpenfoamFlow};
+use crate::coupling::openfoam::OpenfoamFlow;
 use crate::coupling::run::{run_loop_from, AtBoundary, IntervalRecord, LoopState, Schedule};
+use crate::coupling::FlowSolveRecord;
 use crate::coupling::{FlowSolver, ParticleSolver, ParticleWork};
 use crate::geom::Axis;
 use crate::image::distance::{pore_distance, Outside};
@@ -297,24 +298,29 @@ pub fn run_particles(
         Some(lg) => Some(lg.close().context("particles (LIGGGHTS): closing")?),
         None => None,
     };
+    let solves = match (&native_flow, &foam_flow) {
+        (Some(n), _) => Some(("native", &n.solves)),
+        (None, Some(f)) => Some(("OpenFOAM", &f.solves)),
+        (None, None) => None,
+    };
+    if let Some((solver_name, solves)) = solves {
+        // the warm start's saving, solve by solve (the clean bed starts from rest)
+        write_atomic(
+            &out.join("tables").join(format!("flow_solves_{axis}.csv")),
+            flow_solves_csv(solves, out).as_bytes(),
+        )?;
+        if !crate::progress::is_quiet() {
+            for (n, s) in solves.iter().enumerate() {
+                eprintln!("{}", flow_solve_line(solver_name, n, s, out));
+            }
+        }
+    }
     let clean_flow = match (native_flow, &foam_flow) {
         (Some(n), _) => n.into_clean_field().map(|f| outcome_of_native(f, 1)),
         (None, Some(f)) => f.first_solve().map(outcome_of_openfoam),
         (None, None) => None,
     }
     .context("particles: the clean-bed flow is missing")?;
-    if let Some(f) = &foam_flow {
-        // the warm start's saving, solve by solve (the clean bed starts from rest)
-        write_atomic(
-            &out.join("tables").join(format!("flow_solves_{axis}.csv")),
-            flow_solves_csv(&f.solves, out).as_bytes(),
-        )?;
-        if !crate::progress::is_quiet() {
-            for (n, s) in f.solves.iter().enumerate() {
-                eprintln!("{}", flow_solve_line(n, s, out));
-            }
-        }
-    }
     let checks = super::run_checks::check_run(&run, &run.intervals, &dem, pore_volume_time);
     let work = WorkReport {
         work: run.particle_work,
@@ -431,8 +437,9 @@ fn shown_case(dir: &Path, out: &Path) -> String {
     dir.strip_prefix(out).unwrap_or(dir).display().to_string()
 }
 
-/// tables/flow_solves_<axis>.csv: one row per OpenFOAM solve of a coupled run.
-pub fn flow_solves_csv(solves: &[FoamSolveRecord], out: &Path) -> String {
+/// tables/flow_solves_<axis>.csv: one row per flow solve of a coupled run (case: the external
+/// solver's folder, `-` for the native solver).
+pub fn flow_solves_csv(solves: &[FlowSolveRecord], out: &Path) -> String {
     let mut csv = String::from("solve,start,iterations,cells,permeability_m2,time_s,case\n");
     for (n, s) in solves.iter().enumerate() {
         csv.push_str(&format!(
@@ -442,27 +449,33 @@ pub fn flow_solves_csv(solves: &[FoamSolveRecord], out: &Path) -> String {
             s.cells,
             s.permeability,
             s.time_s,
-            shown_case(&s.case_dir, out)
+            s.case_dir
+                .as_deref()
+                .map_or_else(|| "-".to_string(), |d| shown_case(d, out))
         ));
     }
     csv
 }
 
-/// The run log's line for one OpenFOAM solve.
-fn flow_solve_line(n: usize, s: &FoamSolveRecord, out: &Path) -> String {
+/// The run log's line for one flow solve of `solver`.
+fn flow_solve_line(solver: &str, n: usize, s: &FlowSolveRecord, out: &Path) -> String {
     let what = if n == 0 {
         "clean bed".to_string()
     } else {
         format!("re-solve {n}")
     };
+    let case = s
+        .case_dir
+        .as_deref()
+        .map(|d| format!(" ({})", shown_case(d, out)))
+        .unwrap_or_default();
     format!(
-        "OpenFOAM {what}: {} start, {} iterations, {} cells, k = {:.4e} m2, {:.1} s ({})",
+        "{solver} {what}: {} start, {} iterations, {} cells, k = {:.4e} m2, {:.1} s{case}",
         if s.warm_start { "warm" } else { "cold" },
         s.iterations,
         s.cells,
         s.permeability,
         s.time_s,
-        shown_case(&s.case_dir, out)
     )
 }
 
@@ -470,6 +483,7 @@ fn flow_solve_line(n: usize, s: &FoamSolveRecord, out: &Path) -> String {
 mod tests {
     use super::*;
     use crate::post::records::events_from_reader;
+    use std::path::PathBuf;
 
     fn event(id: u64, kind: EventKind, time: f64, x: f64) -> ParticleEvent {
         ParticleEvent {
@@ -516,5 +530,39 @@ mod tests {
         // released after its capture: in flight again
         assert_eq!(rows[2].fate, FateRecord::InFlight);
         assert_eq!(rows[2].injected_s, 3e-3);
+    }
+
+    #[test]
+    fn flow_solves_are_tabled_for_either_solver() {
+        let record = |warm, dir: Option<&str>| FlowSolveRecord {
+            warm_start: warm,
+            iterations: 12,
+            permeability: 1.5e-12,
+            cells: 1000,
+            time_s: 2.25,
+            case_dir: dir.map(PathBuf::from),
+        };
+        let out = Path::new("out/run");
+        let csv = flow_solves_csv(
+            &[
+                record(false, None),
+                record(true, Some("out/run/cases/openfoam_x_resolve1")),
+            ],
+            out,
+        );
+        assert_eq!(
+            csv,
+            "solve,start,iterations,cells,permeability_m2,time_s,case\n\
+             0,cold,12,1000,1.5e-12,2.250,-\n\
+             1,warm,12,1000,1.5e-12,2.250,cases/openfoam_x_resolve1\n"
+        );
+        assert_eq!(
+            flow_solve_line("native", 0, &record(false, None), out),
+            "native clean bed: cold start, 12 iterations, 1000 cells, k = 1.5000e-12 m2, 2.2 s"
+        );
+        assert_eq!(
+            flow_solve_line("OpenFOAM", 1, &record(true, Some("out/run/cases/of")), out),
+            "OpenFOAM re-solve 1: warm start, 12 iterations, 1000 cells, k = 1.5000e-12 m2, 2.2 s (cases/of)"
+        );
     }
 }

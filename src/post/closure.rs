@@ -50,6 +50,9 @@ pub struct PermeabilityClosure {
     /// The model's 1/J.
     pub predicted: f64,
     pub within: bool,
+    /// (k0/k − 1)/σ of this re-solve alone, σ the retained particles' volume over the bulk
+    /// volume: constant when the damage is linear in σ, as k = k0/(1 + βσ) assumes.
+    pub secant_beta: f64,
 }
 
 /// The closure check (results.json → filtration.lambda.closure).
@@ -156,6 +159,11 @@ pub fn closure(inputs: &ClosureInputs<'_>) -> Closure {
                     interval,
                     predicted,
                     within: interval.0 <= predicted && predicted <= interval.1,
+                    secant_beta: if p.sigma > 0.0 {
+                        (1.0 / p.k_over_k0 - 1.0) / p.sigma
+                    } else {
+                        f64::NAN
+                    },
                 }
             })
             .collect(),
@@ -192,6 +200,14 @@ pub fn closure(inputs: &ClosureInputs<'_>) -> Closure {
         )),
         Some(_) => verdict.push_str("; no re-solve with retained particles to check k/k0 at"),
         None => verdict.push_str("; no β, so k/k0 is not checked"),
+    }
+    if let (Some(first), Some(last)) = (permeability.first(), permeability.last()) {
+        if k_outside > 0 && first.secant_beta > 1.5 * last.secant_beta {
+            verdict.push_str(&format!(
+                "; the damage is front-loaded: (k0/k − 1)/σ falls from {:.0} at the first re-solve to {:.0} at the last, which k = k0/(1 + βσ), linear in σ, cannot follow",
+                first.secant_beta, last.secant_beta
+            ));
+        }
     }
     verdict.push_str(if closes {
         ". The closure holds: the fitted λ(σ) and β give the run back."
@@ -346,6 +362,33 @@ mod tests {
         });
         assert_eq!(c.permeability_within, 0);
         assert!(!c.closes, "{}", c.verdict);
+        assert!(!c.verdict.contains("front-loaded"), "{}", c.verdict);
+        // damage that comes with the first particles: k0/k − 1 ∝ √σ
+        let s_end = points[2].sigma;
+        let front: Vec<PermeabilityPoint> = points
+            .iter()
+            .map(|p| PermeabilityPoint {
+                k_over_k0: 1.0 / (1.0 + beta * (p.sigma * s_end).sqrt()),
+                ..p.clone()
+            })
+            .collect();
+        let c = closure(&ClosureInputs {
+            effluent: &bins,
+            permeability: &front,
+            model: &r,
+            particle_speed_ratio: 1.0,
+            beta: Some(beta),
+            injected_per_pore_volume: 400.0,
+            particles_per_retained_m: 1.0,
+        });
+        assert!(!c.closes, "{}", c.verdict);
+        assert!(
+            c.verdict.contains("the damage is front-loaded"),
+            "{}",
+            c.verdict
+        );
+        let secant = |p: &PermeabilityClosure| p.secant_beta;
+        assert!((secant(&c.permeability[2]) / beta - 1.0).abs() < 1e-9);
     }
 
     #[test]

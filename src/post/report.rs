@@ -278,12 +278,12 @@ pub fn report_markdown(
             if !c.permeability.is_empty() {
                 let _ = writeln!(
                     w,
-                    "\n| pore volumes | retained (model) | k/k0 | counting interval | model 1/J |\n|---:|---:|---:|---:|---:|"
+                    "\n| pore volumes | retained (model) | k/k0 | counting interval | model 1/J | (k0/k − 1)/σ |\n|---:|---:|---:|---:|---:|---:|"
                 );
                 for p in &c.permeability {
                     let _ = writeln!(
                         w,
-                        "| {:.2} | {} ({:.0}) | {:.4} | {:.4}–{:.4} | {:.4}{} |",
+                        "| {:.2} | {} ({:.0}) | {:.4} | {:.4}–{:.4} | {:.4}{} | {:.0} |",
                         p.pore_volumes,
                         p.retained,
                         p.predicted_retained,
@@ -291,7 +291,8 @@ pub fn report_markdown(
                         p.interval.0,
                         p.interval.1,
                         p.predicted,
-                        if p.within { "" } else { " (outside)" }
+                        if p.within { "" } else { " (outside)" },
+                        p.secant_beta
                     );
                 }
             }

@@ -386,8 +386,10 @@ pub fn analyse(
         None => format!("No core prediction: {lambda_source}."),
     };
     let beta_value = beta.value().copied();
-    // The sample-scale model moves the particles at their own measured mean speed, so that its
-    // breakthrough is the run's (`dbf_solver`, module doc).
+    // The sample-scale model moves the particles at their own measured mean speed and spreads
+    // them as their crossing times spread, so that its breakthrough is the run's (`dbf_solver`,
+    // module doc).
+    let sample_peclet = travel.crossing_peclet.unwrap_or(f64::INFINITY);
     let sample_speed_ratio = if travel.speed_over_pore_velocity > 0.0 {
         travel.speed_over_pore_velocity
     } else {
@@ -405,6 +407,7 @@ pub fn analyse(
             beta: beta_value.unwrap_or(0.0),
             cells: 100,
             particle_speed_ratio: sample_speed_ratio,
+            peclet: sample_peclet,
         }
         .solve(1)
     });
@@ -416,6 +419,7 @@ pub fn analyse(
                 permeability: &k_points,
                 model: m,
                 particle_speed_ratio: sample_speed_ratio,
+                peclet: sample_peclet,
                 beta: beta_value,
                 injected_per_pore_volume: injected * sample.pore_volume_time_s / t_end,
                 particles_per_retained_m: if v_particle > 0.0 {
@@ -444,6 +448,7 @@ pub fn analyse(
                 cells: c.cells,
                 // the classical model: the core's particle speed is not the sample's to give
                 particle_speed_ratio: 1.0,
+                peclet: f64::INFINITY,
             };
             let every = (c.cells / 20).max(1);
             let r = flood.solve(every);

@@ -60,6 +60,8 @@ pub struct PermeabilityClosure {
 pub struct Closure {
     /// α the model moved the particles at (mean axial speed over u/φ).
     pub particle_speed_ratio: f64,
+    /// Pe of the model's dispersion (∞: none; JSON null).
+    pub peclet: f64,
     pub effluent: Vec<EffluentClosure>,
     pub effluent_within: usize,
     pub exited_total: usize,
@@ -78,8 +80,9 @@ pub struct ClosureInputs<'a> {
     pub effluent: &'a [EffluentBin],
     pub permeability: &'a [PermeabilityPoint],
     pub model: &'a CoreFloodResult,
-    /// α of the model.
+    /// α and Pe of the model.
     pub particle_speed_ratio: f64,
+    pub peclet: f64,
     /// β of the model (`None`: no re-solve gave one, and k/k0 is not checked).
     pub beta: Option<f64>,
     /// Particles injected per pore volume in the run.
@@ -177,10 +180,15 @@ pub fn closure(inputs: &ClosureInputs<'_>) -> Closure {
     let k_closes = permeability.is_empty() || k_outside <= allowed_outside(permeability.len());
     let closes = effluent_closes && k_closes;
     let mut verdict = format!(
-        "The DBF model at the sample's scale (the fitted λ(σ) and β, particles at {:.2} u/φ) \
+        "The DBF model at the sample's scale (the fitted λ(σ) and β, particles at {:.2} u/φ{}) \
          gives {:.1} outlet exits against the run's {exited_total} (95 % interval {:.1}–{:.1}: \
          {}), and is within the counting interval in {effluent_within} of {} effluent bins",
         inputs.particle_speed_ratio,
+        if inputs.peclet.is_finite() {
+            format!(", dispersed at Pe = {:.0}", inputs.peclet)
+        } else {
+            String::new()
+        },
         predicted_exited_total,
         exited_total_interval.0,
         exited_total_interval.1,
@@ -216,6 +224,7 @@ pub fn closure(inputs: &ClosureInputs<'_>) -> Closure {
     });
     Closure {
         particle_speed_ratio: inputs.particle_speed_ratio,
+        peclet: inputs.peclet,
         effluent,
         effluent_within,
         exited_total,
@@ -245,6 +254,7 @@ mod tests {
             beta,
             cells: 100,
             particle_speed_ratio: alpha,
+            peclet: f64::INFINITY,
         };
         let r = f.solve(1);
         (f, r)
@@ -279,6 +289,7 @@ mod tests {
             permeability: &[],
             model: r,
             particle_speed_ratio: 2.5,
+            peclet: f64::INFINITY,
             beta: None,
             injected_per_pore_volume: per_pv,
             particles_per_retained_m: 1.0,
@@ -332,6 +343,7 @@ mod tests {
             permeability: &points,
             model: &r,
             particle_speed_ratio: 1.0,
+            peclet: f64::INFINITY,
             beta: Some(beta),
             injected_per_pore_volume: 400.0,
             particles_per_retained_m: 1.0,
@@ -356,6 +368,7 @@ mod tests {
             permeability: &steep,
             model: &r,
             particle_speed_ratio: 1.0,
+            peclet: f64::INFINITY,
             beta: Some(beta),
             injected_per_pore_volume: 400.0,
             particles_per_retained_m: 1.0,
@@ -377,6 +390,7 @@ mod tests {
             permeability: &front,
             model: &r,
             particle_speed_ratio: 1.0,
+            peclet: f64::INFINITY,
             beta: Some(beta),
             injected_per_pore_volume: 400.0,
             particles_per_retained_m: 1.0,

@@ -22,6 +22,16 @@
 //! i.e. the same equations with the transport porosity φ/α in the accumulation term:
 //! breakthrough at T = 1/α pore volumes, the same plateau e^(−λL). [`CoreFlood::particle_speed_ratio`]
 //! is α (1: the classical model).
+//!
+//! **Dispersion.** Particles that cross a sample do so in a spread of times (fast and slow
+//! paths), so the effluent rises over a range of injected volumes, not as a step. With
+//! [`CoreFlood::peclet`] finite the suspension also disperses along the flow, D ∂²c/∂x² with
+//! D = v L / Pe (v = α u/φ, the particles' speed): after each advection step the suspended
+//! slugs diffuse by one implicit (backward Euler) step, r = D Δt/Δx² = n/Pe, with no dispersive
+//! flux through the ends (Danckwerts' inlet and outlet conditions). The implicit step sums to
+//! one by columns, so the volume balance stays exact; advection at Courant 1 adds no numerical
+//! dispersion of its own. For a 1D advection–dispersion first passage the crossing time has mean
+//! L/v and variance 2 D L/v³, so Pe = 2 τ̄²/var(τ) from the particles' own crossing times.
 
 /// The filtration coefficient as a function of retention, λ(σ), 1/m.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -73,6 +83,8 @@ pub struct CoreFlood {
     /// α: the particles' mean axial speed over the pore velocity u/φ (module doc; 1: they move
     /// with the fluid).
     pub particle_speed_ratio: f64,
+    /// Pe = v L / D of the suspension's dispersion (module doc; ∞: none).
+    pub peclet: f64,
 }
 
 /// Histories and final profiles of a core flood.
@@ -130,6 +142,7 @@ impl CoreFlood {
             ..Default::default()
         };
         let slug = phi * dx; // suspension volume per unit area moved per step
+        let mut scratch = Vec::new();
         let record_every = record_every.max(1);
         for step in 0..steps {
             let c_in = if step < injection_steps { self.c0 } else { 0.0 };
@@ -147,6 +160,9 @@ impl CoreFlood {
             }
             if n >= 1 {
                 waiting[n - 1] = 0.0;
+            }
+            if self.peclet.is_finite() && self.peclet > 0.0 && n > 2 {
+                disperse(&mut waiting[..n - 1], n as f64 / self.peclet, &mut scratch);
             }
             out.injected += slug * c_in;
             out.exited += slug * c_out;
@@ -182,6 +198,30 @@ impl CoreFlood {
     }
 }
 
+/// One backward-Euler diffusion step of `c` (uniform cells, r = D Δt/Δx²) with no flux through
+/// either end, by the Thomas algorithm; Σ c is kept.
+fn disperse(c: &mut [f64], r: f64, scratch: &mut Vec<f64>) {
+    let m = c.len();
+    if m < 2 || r <= 0.0 {
+        return;
+    }
+    // rows: −r c[i−1] + (1 + r·neighbours) c[i] − r c[i+1] = old c[i]
+    let diag = |i: usize| 1.0 + r * if i == 0 || i == m - 1 { 1.0 } else { 2.0 };
+    scratch.clear();
+    scratch.resize(m, 0.0); // modified super-diagonal
+    let mut b = diag(0);
+    scratch[0] = -r / b;
+    c[0] /= b;
+    for i in 1..m {
+        b = diag(i) + r * scratch[i - 1];
+        scratch[i] = -r / b;
+        c[i] = (c[i] + r * c[i - 1]) / b;
+    }
+    for i in (0..m - 1).rev() {
+        c[i] -= scratch[i] * c[i + 1];
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::dbf_analytic::CleanBed;
@@ -199,6 +239,7 @@ mod tests {
             beta: 200.0,
             cells,
             particle_speed_ratio: 1.0,
+            peclet: f64::INFINITY,
         }
     }
 
@@ -304,5 +345,45 @@ mod tests {
         // injected volume is u c0 t per unit area, whatever α
         let t = 2.0 * f.porosity * f.length / f.darcy_velocity;
         assert!((r.injected / (f.darcy_velocity * f.c0 * t) - 1.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn dispersion_spreads_the_breakthrough_by_the_first_passage_variance() {
+        // no capture: the effluent's rise is the crossing-time distribution
+        let mut f = flood(LambdaModel::Constant { lambda0: 0.0 }, 400);
+        f.particle_speed_ratio = 2.0;
+        f.peclet = 100.0;
+        f.injection_pore_volumes = 2.0;
+        let r = f.solve(1);
+        let balance = r.injected - r.exited - r.suspended - r.retained;
+        assert!(balance.abs() <= 1e-13 * r.injected, "{balance}");
+        assert_eq!(r.retained, 0.0);
+        // moments of dc/dT: mean 1/α, variance 2/(Pe α²) in pore volumes
+        let (mut m0, mut m1, mut m2) = (0.0, 0.0, 0.0);
+        for w in r.pore_volumes.windows(2).zip(r.effluent_ratio.windows(2)) {
+            let (t, c) = w;
+            let (tm, dc) = (0.5 * (t[0] + t[1]), c[1] - c[0]);
+            m0 += dc;
+            m1 += tm * dc;
+            m2 += tm * tm * dc;
+        }
+        let mean = m1 / m0;
+        let var = m2 / m0 - mean * mean;
+        assert!((m0 - 1.0).abs() < 1e-6, "plateau {m0}");
+        assert!((mean / 0.5 - 1.0).abs() < 0.02, "mean {mean}");
+        let want = 2.0 / (100.0 * 4.0);
+        assert!(
+            (var / want - 1.0).abs() < 0.1,
+            "variance {var} against {want}"
+        );
+        // and the step without it
+        f.peclet = f64::INFINITY;
+        let step = f.solve(1);
+        let rising = step
+            .effluent_ratio
+            .iter()
+            .filter(|&&c| c > 0.01 && c < 0.99)
+            .count();
+        assert_eq!(rising, 0);
     }
 }

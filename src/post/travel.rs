@@ -105,6 +105,9 @@ pub struct TravelSummary {
     /// Median time in flight of the particles that left through the outlet (after more than
     /// half the sample), pore volumes.
     pub median_crossing_pore_volumes: Option<f64>,
+    /// Pe = 2 τ̄²/var(τ) of those crossing times τ (at least three): the dispersion a 1D
+    /// advection–dispersion model needs for their spread (`dbf_solver`, module doc).
+    pub crossing_peclet: Option<f64>,
     /// Where the distances start: the recorded injection positions, or the inlet face.
     pub measured_from: &'static str,
 }
@@ -137,6 +140,16 @@ pub fn summary(
             0.5 * (crossing[n / 2 - 1] + crossing[n / 2])
         }
     });
+    let crossing_peclet = (crossing.len() >= 3).then(|| {
+        let n = crossing.len() as f64;
+        let mean = crossing.iter().sum::<f64>() / n;
+        let var = crossing.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / (n - 1.0);
+        if var > 0.0 {
+            2.0 * mean * mean / var
+        } else {
+            f64::INFINITY
+        }
+    });
     TravelSummary {
         decided: decided.len(),
         captured: decided
@@ -148,6 +161,7 @@ pub fn summary(
         mean_axial_speed_m_s: speed,
         speed_over_pore_velocity: speed * sample.porosity / sample.darcy_velocity_m_s,
         median_crossing_pore_volumes: median,
+        crossing_peclet: crossing_peclet.filter(|p| p.is_finite()),
         measured_from: if injection_recorded {
             "the recorded injection positions"
         } else {

@@ -73,9 +73,17 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
             Mark::Line,
         ));
     }
-    if let Some(m) = &a.sample_model {
+    if let (Some(m), Some(c)) = (&a.sample_model, f.lambda.closure.value()) {
+        let dispersed = if c.peclet.is_finite() {
+            format!(", Pe = {:.0}", c.peclet)
+        } else {
+            String::new()
+        };
         series.push(Series::new(
-            "deep-bed filtration model (piston flow, breakthrough at 1 PV)",
+            format!(
+                "deep-bed filtration model (fitted λ(σ), particles at {:.2} u/φ{dispersed})",
+                c.particle_speed_ratio
+            ),
             m.pore_volumes
                 .iter()
                 .copied()

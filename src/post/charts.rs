@@ -84,11 +84,7 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
                 "deep-bed filtration model (fitted λ(σ), particles at {:.2} u/φ{dispersed})",
                 c.particle_speed_ratio
             ),
-            m.pore_volumes
-                .iter()
-                .copied()
-                .zip(m.effluent_ratio.iter().copied())
-                .collect(),
+            m.effluent_history(),
             Mark::Line,
         ));
     }
@@ -335,12 +331,7 @@ pub fn run_charts(a: &Analysis, sample: &SampleInfo) -> RunCharts {
     // Core-scale prediction.
     match (&a.core, f.lambda.core_prediction.value()) {
         (Some(r), Some(p)) => {
-            let effluent: Vec<(f64, f64)> = r
-                .pore_volumes
-                .iter()
-                .copied()
-                .zip(r.effluent_ratio.iter().copied())
-                .collect();
+            let effluent: Vec<(f64, f64)> = r.effluent_history();
             add(
                 "core_effluent",
                 Ok(chart(

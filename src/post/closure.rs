@@ -100,16 +100,9 @@ pub fn allowed_outside(bins: usize) -> usize {
 /// Run the check.
 pub fn closure(inputs: &ClosureInputs<'_>) -> Closure {
     let m = inputs.model;
-    let ratio: Vec<(f64, f64)> = m
-        .pore_volumes
-        .iter()
-        .copied()
-        .zip(m.effluent_ratio.iter().copied())
-        .collect();
+    let ratio: Vec<(f64, f64)> = m.effluent_history();
     let with_origin = |ys: &[f64], y0: f64| -> Vec<(f64, f64)> {
-        std::iter::once((0.0, y0))
-            .chain(m.pore_volumes.iter().copied().zip(ys.iter().copied()))
-            .collect()
+        std::iter::once((0.0, y0)).chain(m.history(ys)).collect()
     };
     let impedance = with_origin(&m.impedance, 1.0);
     let retained = with_origin(&m.retained_history, 0.0);
@@ -262,12 +255,7 @@ mod tests {
 
     /// Bins of a run that did exactly what the model says: the expected counts, rounded.
     fn bins_of(r: &CoreFloodResult, per_pv: f64, n: usize, scale: f64) -> Vec<EffluentBin> {
-        let ratio: Vec<(f64, f64)> = r
-            .pore_volumes
-            .iter()
-            .copied()
-            .zip(r.effluent_ratio.iter().copied())
-            .collect();
+        let ratio: Vec<(f64, f64)> = r.effluent_history();
         (0..n)
             .map(|k| {
                 let (a, b) = (4.0 * k as f64 / n as f64, 4.0 * (k + 1) as f64 / n as f64);

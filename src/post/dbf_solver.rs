@@ -109,6 +109,22 @@ pub struct CoreFloodResult {
     pub retained: f64,
 }
 
+impl CoreFloodResult {
+    /// (pore volumes, `series`) at each recorded step, `series` one of the histories.
+    pub fn history(&self, series: &[f64]) -> Vec<(f64, f64)> {
+        self.pore_volumes
+            .iter()
+            .copied()
+            .zip(series.iter().copied())
+            .collect()
+    }
+
+    /// (pore volumes, c(L)/c0).
+    pub fn effluent_history(&self) -> Vec<(f64, f64)> {
+        self.history(&self.effluent_ratio)
+    }
+}
+
 impl CoreFlood {
     /// Time step of the characteristic grid, s.
     pub fn time_step(&self) -> f64 {

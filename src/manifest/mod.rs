@@ -32,22 +32,36 @@ pub struct Loaded {
     pub plan: Plan,
 }
 
+/// Largest manifest read, bytes: a manifest is a few kilobytes of YAML, and a file far larger
+/// (or a device such as /dev/zero given by mistake) is refused before it fills the memory.
+pub const MAX_MANIFEST_BYTES: u64 = 1 << 20;
+
 /// Parse and validate manifest text; `file` names it in messages and anchors relative paths.
+/// A leading UTF-8 byte-order mark (as some Windows editors write) is skipped.
 pub fn from_str(text: &str, file: &Path) -> Result<Loaded, ManifestError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let manifest = parse::parse_manifest(text, file)?;
     let plan = validate::validate(&manifest, file)?;
     Ok(Loaded { manifest, plan })
 }
 
-/// Parse and validate a manifest from any reader.
-pub fn from_reader(mut reader: impl Read, file: &Path) -> Result<Loaded, ManifestError> {
+/// Parse and validate a manifest from any reader (at most [`MAX_MANIFEST_BYTES`] are read).
+pub fn from_reader(reader: impl Read, file: &Path) -> Result<Loaded, ManifestError> {
     let mut text = String::new();
     reader
+        .take(MAX_MANIFEST_BYTES + 1)
         .read_to_string(&mut text)
         .map_err(|source| ManifestError::Read {
             file: file.to_path_buf(),
             source,
         })?;
+    if text.len() as u64 > MAX_MANIFEST_BYTES {
+        return Err(ManifestError::invalid(
+            file,
+            "the manifest is larger than 1 MiB, and a manifest is a few kilobytes of YAML: is \
+             this the manifest?",
+        ));
+    }
     from_str(&text, file)
 }
 
@@ -93,4 +107,41 @@ pub fn to_yaml(manifest: &Manifest) -> String {
 pub fn json_schema() -> String {
     let schema = schemars::schema_for!(Manifest);
     serde_json::to_string_pretty(&schema).unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = "version: 1\nname: t\nimage:\n  path: pack.mhd\n  pore_label: 0\n\
+                           flow:\n  axis: x\n  pressure_drop: 1 Pa\n";
+
+    #[test]
+    fn a_byte_order_mark_is_skipped() {
+        let plain = from_str(MINIMAL, Path::new("m.yaml")).unwrap();
+        let bom = format!("\u{feff}{MINIMAL}");
+        let marked = from_reader(bom.as_bytes(), Path::new("m.yaml")).unwrap();
+        assert_eq!(to_yaml(&plain.manifest), to_yaml(&marked.manifest));
+    }
+
+    #[test]
+    fn an_endless_or_huge_input_is_refused_after_a_mebibyte() {
+        // /dev/zero's like: an endless reader, refused after reading 1 MiB + 1 bytes
+        let endless = std::io::repeat(b' ');
+        let e = from_reader(endless, Path::new("/dev/zero")).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "/dev/zero: the manifest is larger than 1 MiB, and a manifest is a few kilobytes of \
+             YAML: is this the manifest?"
+        );
+        // a manifest padded with a comment to exactly the limit is still read
+        let mut padded = MINIMAL.to_string();
+        padded.push('#');
+        while (padded.len() as u64) < MAX_MANIFEST_BYTES - 1 {
+            padded.push('x');
+        }
+        padded.push('\n');
+        assert_eq!(padded.len() as u64, MAX_MANIFEST_BYTES);
+        assert!(from_reader(padded.as_bytes(), Path::new("m.yaml")).is_ok());
+    }
 }

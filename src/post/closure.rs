@@ -305,6 +305,25 @@ mod tests {
         assert!(c.verdict.contains("The closure fails"), "{}", c.verdict);
     }
 
+    /// The check of a run with k/k0 points (α = 1, no dispersion, 400 particles a PV).
+    fn with_k(
+        bins: &[EffluentBin],
+        points: &[PermeabilityPoint],
+        r: &CoreFloodResult,
+        beta: f64,
+    ) -> Closure {
+        closure(&ClosureInputs {
+            effluent: bins,
+            permeability: points,
+            model: r,
+            particle_speed_ratio: 1.0,
+            peclet: f64::INFINITY,
+            beta: Some(beta),
+            injected_per_pore_volume: 400.0,
+            particles_per_retained_m: 1.0,
+        })
+    }
+
     #[test]
     fn k_over_k0_is_checked_against_one_over_the_impedance() {
         let beta = 300.0;
@@ -326,16 +345,7 @@ mod tests {
             })
             .collect();
         let bins = bins_of(&r, 400.0, 8, 1.0);
-        let c = closure(&ClosureInputs {
-            effluent: &bins,
-            permeability: &points,
-            model: &r,
-            particle_speed_ratio: 1.0,
-            peclet: f64::INFINITY,
-            beta: Some(beta),
-            injected_per_pore_volume: 400.0,
-            particles_per_retained_m: 1.0,
-        });
+        let c = with_k(&bins, &points, &r, beta);
         assert_eq!(c.permeability.len(), 3);
         for p in &c.permeability {
             assert!((p.predicted / p.k_over_k0 - 1.0).abs() < 0.02, "{p:?}");
@@ -351,16 +361,7 @@ mod tests {
                 ..p.clone()
             })
             .collect();
-        let c = closure(&ClosureInputs {
-            effluent: &bins,
-            permeability: &steep,
-            model: &r,
-            particle_speed_ratio: 1.0,
-            peclet: f64::INFINITY,
-            beta: Some(beta),
-            injected_per_pore_volume: 400.0,
-            particles_per_retained_m: 1.0,
-        });
+        let c = with_k(&bins, &steep, &r, beta);
         assert_eq!(c.permeability_within, 0);
         assert!(!c.closes, "{}", c.verdict);
         assert!(!c.verdict.contains("front-loaded"), "{}", c.verdict);
@@ -373,16 +374,7 @@ mod tests {
                 ..p.clone()
             })
             .collect();
-        let c = closure(&ClosureInputs {
-            effluent: &bins,
-            permeability: &front,
-            model: &r,
-            particle_speed_ratio: 1.0,
-            peclet: f64::INFINITY,
-            beta: Some(beta),
-            injected_per_pore_volume: 400.0,
-            particles_per_retained_m: 1.0,
-        });
+        let c = with_k(&bins, &front, &r, beta);
         assert!(!c.closes, "{}", c.verdict);
         assert!(
             c.verdict.contains("the damage is front-loaded"),

@@ -12,7 +12,7 @@ use anyhow::{bail, Context, Result};
 
 const MAGIC: &str = "poretrap-checkpoint";
 /// Bumped whenever the layout changes; older checkpoints are refused by name.
-pub const FORMAT_VERSION: u64 = 1;
+pub const FORMAT_VERSION: u64 = 2;
 
 /// What run a checkpoint belongs to.
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -5,7 +5,7 @@
 
 use super::bytes::{Dec, DecodeError, Enc};
 use crate::geom::Axis;
-use crate::native::dem::{InjectorProgress, Mechanism, ParticleSet, ParticleState, Spring};
+use crate::native::dem::{Arrest, InjectorProgress, Mechanism, ParticleSet, ParticleState, Spring};
 use crate::native::stokes::{Drive, FluidField, Sides};
 
 pub(crate) fn mechanism_code(m: Mechanism) -> u8 {
@@ -45,7 +45,8 @@ pub fn encode_particles(e: &mut Enc, set: &ParticleSet) {
             }
         }
         e.f64(set.injected_at[i]);
-        e.f64(set.slow_time[i]);
+        e.f64(set.arrest[i].time);
+        e.v3(set.arrest[i].anchor);
         e.v3(set.capture_fluid[i]);
         e.usize(set.springs[i].len());
         for s in &set.springs[i] {
@@ -79,7 +80,10 @@ pub fn decode_particles(d: &mut Dec) -> Result<ParticleSet, DecodeError> {
         };
         set.state.push(state);
         set.injected_at.push(d.f64("injection time")?);
-        set.slow_time.push(d.f64("slow time")?);
+        set.arrest.push(Arrest {
+            time: d.f64("arrest time")?,
+            anchor: d.v3("arrest anchor")?,
+        });
         set.capture_fluid.push(d.v3("capture fluid velocity")?);
         let ns = d.usize("spring count")?;
         let mut springs = Vec::with_capacity(ns.min(64));

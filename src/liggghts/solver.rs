@@ -13,7 +13,7 @@
 //! particles its injector placed. An exchange is at most as long as the native macro step's rule
 //! allows (the fastest particle moves `macro_cfl` · min(voxel, smallest radius)) and a quarter
 //! of the shortest hold time of the capture test (`hold_diameters` · d / U), so uf stays local
-//! and the slow timer is sampled at least four times before a capture.
+//! and the arrest clock is sampled at least four times before a capture.
 //!
 //! Contact in the capture test: a particle touches when its surface is within `probe_tol` · a
 //! of the wall (signed distance φ of the pore walls) or of another particle (LIGGGHTS' own
@@ -369,7 +369,7 @@ impl LiggghtsParticles {
         self.cells
             .rebuild(&self.set.position, 2.0 * amax * (1.0 + tol));
         let slow: Vec<bool> = (0..n)
-            .map(|i| self.set.is_retained(i) || self.set.slow_time[i] > 0.0)
+            .map(|i| self.set.is_retained(i) || self.set.arrest[i].is_slow())
             .collect();
         let mut caught = Vec::new();
         for i in 0..n {
@@ -404,9 +404,13 @@ impl LiggghtsParticles {
                 touching,
                 h,
             };
-            let mut slow_time = self.set.slow_time[i];
-            let found = assess(p, walls, &probe, &mut slow_time, partners.into_iter());
-            self.set.slow_time[i] = slow_time;
+            let found = assess(
+                p,
+                walls,
+                &probe,
+                &mut self.set.arrest[i],
+                partners.into_iter(),
+            );
             if let Some(mechanism) = found {
                 let time = self.set.time;
                 self.set.state[i] = ParticleState::Retained { mechanism, time };

@@ -1,8 +1,20 @@
 //! Capture detection and classification (PHYSICS.md §5).
 //!
-//! Retained: a particle in contact (with a wall or another particle) whose speed stays below
-//! `speed_fraction` · U_s for `hold_diameters` · d / U_s, where U_s = max(|u_f(centre)|, v_t,
-//! `speed_floor`). It is then frozen (no integration) but stays an obstacle.
+//! Retained: a particle that stays arrested in contact (with a wall or another particle) for the
+//! hold time t_hold = `hold_diameters` · d / U_s, where U_s = max(|u_f(centre)|, v_t,
+//! `speed_floor`). It is then frozen (no integration) but stays an obstacle. The arrest clock
+//! ([`Arrest`]) starts at a step that ends in contact with |v| < `speed_fraction` · U_s, anchored
+//! at the centre there, and runs while the particle stays in contact and within the hold radius
+//! r_hold = `speed_fraction` · `hold_diameters` · d of the anchor (the distance the threshold
+//! speed covers in the hold time), so its mean speed over the hold is below the threshold:
+//! - a particle slower than the threshold at every step of the hold (the instantaneous-speed
+//!   rule) is retained at the same step as under that rule;
+//! - a particle wedged where the wall's normal flips from step to step (a throat narrower than
+//!   it, whose centre sits on the crease of the distance field) vibrates in place at up to a
+//!   tenth of the flow speed: its instantaneous speed keeps crossing the threshold, but it does
+//!   not move, and it is retained too. Under the instantaneous rule such particles were never
+//!   retained and stayed in flight, one contact step δt at a time (on the quickstart, 58 % of
+//!   the particle steps of the first pore volume went to them).
 //!
 //! Mechanism, decided once at capture from the contacts at that moment:
 //! - wall contacts are found by probing the sphere surface: x + a·d̂ for 256 near-uniform
@@ -146,23 +158,58 @@ pub fn speed_scale(fluid_speed: f64, settling_speed: f64, cap: &CaptureParams) -
     fluid_speed.max(settling_speed).max(cap.speed_floor)
 }
 
-/// Updates the slow timer of a particle after a step `h`; returns true when it is to be retained.
-#[inline]
-pub fn update_slow_timer(
-    slow_time: &mut f64,
-    in_contact: bool,
-    speed: f64,
-    u_scale: f64,
-    diameter: f64,
-    h: f64,
-    cap: &CaptureParams,
-) -> bool {
-    if !cap.enabled || !in_contact || speed >= cap.speed_fraction * u_scale {
-        *slow_time = 0.0;
-        return false;
+/// The arrest clock of one particle (module doc): time arrested, s, and where the centre was
+/// when the clock started, m. `time > 0`: the particle is "slow", a partner for bridging.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Arrest {
+    pub time: f64,
+    pub anchor: [f64; 3],
+}
+
+impl Arrest {
+    /// Stopped (not in contact, or moving on).
+    pub const STOPPED: Arrest = Arrest {
+        time: 0.0,
+        anchor: [0.0; 3],
+    };
+
+    /// Whether the clock runs: the particle counts as slow.
+    #[inline]
+    pub fn is_slow(&self) -> bool {
+        self.time > 0.0
     }
-    *slow_time += h;
-    *slow_time >= cap.hold_diameters * diameter / u_scale
+
+    /// Advances the clock over a step `h` s that ended at centre `x` (m) with speed `speed`
+    /// (m/s), in contact or not, under the speed scale `u_scale` (m/s), for a particle of
+    /// `diameter` m; returns true when the hold time is reached (retained).
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn advance(
+        &mut self,
+        in_contact: bool,
+        x: [f64; 3],
+        speed: f64,
+        u_scale: f64,
+        diameter: f64,
+        h: f64,
+        cap: &CaptureParams,
+    ) -> bool {
+        if !cap.enabled || !in_contact {
+            *self = Arrest::STOPPED;
+            return false;
+        }
+        let r_hold = cap.speed_fraction * cap.hold_diameters * diameter;
+        let d = sub(x, self.anchor);
+        if self.is_slow() && dot(d, d) <= r_hold * r_hold {
+            self.time += h;
+        } else if speed < cap.speed_fraction * u_scale {
+            *self = Arrest { time: h, anchor: x };
+        } else {
+            *self = Arrest::STOPPED;
+            return false;
+        }
+        self.time >= cap.hold_diameters * diameter / u_scale
+    }
 }
 
 /// One particle after a step, as the capture test sees it.
@@ -183,18 +230,18 @@ pub struct CaptureProbe {
 }
 
 /// The capture test after a step, shared by the native DEM and the LIGGGHTS path: advances the
-/// slow timer and, once it runs out, classifies the mechanism from the wall probes, the contacts
+/// arrest clock and, once it runs out, classifies the mechanism from the wall probes, the contacts
 /// with `slow_partners` (centres and radii of retained or slow particles nearby) and the
 /// downstream clearance. `None`: not (yet) retained.
 pub fn assess(
     p: &DemParams,
     walls: &WallField,
     probe: &CaptureProbe,
-    slow_time: &mut f64,
+    arrest: &mut Arrest,
     slow_partners: impl Iterator<Item = ([f64; 3], f64)>,
 ) -> Option<Mechanism> {
     if !probe.touching || !p.capture.enabled {
-        *slow_time = 0.0;
+        *arrest = Arrest::STOPPED;
         return None;
     }
     let a = probe.a;
@@ -206,9 +253,9 @@ pub fn assess(
         p.fluid_viscosity,
     ));
     let us = speed_scale(norm(probe.u), vt, &p.capture);
-    if !update_slow_timer(
-        slow_time,
+    if !arrest.advance(
         probe.touching,
+        probe.x,
         norm(probe.v),
         us,
         2.0 * a,

@@ -63,7 +63,7 @@ pub(super) struct Work {
     pub u_at: [f64; 3],
     pub springs: Vec<Spring>,
     pub spare: Vec<Spring>,
-    pub slow_time: f64,
+    pub arrest: capture::Arrest,
     /// Set when retained during this macro step: mechanism and time offset in the step (s).
     pub retained: Option<(Mechanism, f64)>,
     pub steps: u64,
@@ -354,7 +354,7 @@ fn capture_check(
         .map(|&j| j as usize)
         .filter(|&j| b.slow[j])
         .map(|j| (b.pos[j], b.radius[j]));
-    let Some(mech) = capture::assess(env.p, env.walls, &probe, &mut w.slow_time, partners) else {
+    let Some(mech) = capture::assess(env.p, env.walls, &probe, &mut w.arrest, partners) else {
         return false;
     };
     w.retained = Some((mech, t_local));
@@ -376,7 +376,7 @@ pub(super) fn free_step(env: &Env, w: &mut Work, a: f64, h: f64) {
     w.u = env.fluid.velocity(half.x);
     w.u_at = half.x;
     exact_step(env, w, a, m, phi, [0.0; 3], [0.0; 3], h);
-    w.slow_time = 0.0;
+    w.arrest = capture::Arrest::STOPPED;
     w.springs.clear();
     w.steps += 1;
 }
@@ -442,7 +442,7 @@ pub(super) fn solo_steps(env: &Env, b: &Bodies, w: &mut Work, nbrs: &[u32], h_to
             }
             exact_step(env, w, a, m, phi, [0.0; 3], [0.0; 3], h);
             w.springs.clear();
-            w.slow_time = 0.0;
+            w.arrest = capture::Arrest::STOPPED;
             w.f_prev = None;
         } else if let Some(hq) = rolling::glide_plan(env, b, w, nbrs, phi, nw, rem) {
             // an enduring wall contact, rolling or sliding: one quasi-static step

@@ -41,7 +41,7 @@ mod walls;
 
 pub use capture::{
     approach_flow, assess, classify, clearance_disk, downstream_clearance, probe_directions,
-    released, wall_contact_normals, CaptureProbe,
+    released, wall_contact_normals, Arrest, CaptureProbe,
 };
 pub use cells::CellList;
 pub use contact::{

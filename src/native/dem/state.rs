@@ -76,7 +76,7 @@ pub struct ParticleSet {
     /// s
     pub injected_at: Vec<f64>,
     /// Time spent slow and in contact so far, s (capture criterion).
-    pub slow_time: Vec<f64>,
+    pub arrest: Vec<super::capture::Arrest>,
     /// Approach flow when retained (mean fluid velocity on a shell of radius 2a), m/s, for
     /// `release_check`.
     pub capture_fluid: Vec<[f64; 3]>,
@@ -120,7 +120,7 @@ impl ParticleSet {
         self.radius.push(radius);
         self.state.push(ParticleState::Free);
         self.injected_at.push(self.time);
-        self.slow_time.push(0.0);
+        self.arrest.push(super::capture::Arrest::STOPPED);
         self.capture_fluid.push([0.0; 3]);
         self.springs.push(Vec::new());
         id
@@ -135,7 +135,7 @@ impl ParticleSet {
         self.radius.swap_remove(i);
         self.state.swap_remove(i);
         self.injected_at.swap_remove(i);
-        self.slow_time.swap_remove(i);
+        self.arrest.swap_remove(i);
         self.capture_fluid.swap_remove(i);
         self.springs.swap_remove(i);
     }

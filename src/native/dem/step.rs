@@ -181,7 +181,7 @@ impl Dem {
             let now = capture::approach_flow(fluid, set.position[i], set.radius[i]);
             if capture::released(set.capture_fluid[i], now, mechanism, cap) {
                 set.state[i] = ParticleState::Free;
-                set.slow_time[i] = 0.0;
+                set.arrest[i] = capture::Arrest::STOPPED;
                 n += 1;
                 events.push(ParticleEvent {
                     id: set.id[i],
@@ -391,7 +391,7 @@ impl Dem {
         }
         self.slow.clear();
         self.slow
-            .extend((0..n).map(|i| self.frozen[i] || set.slow_time[i] > 0.0));
+            .extend((0..n).map(|i| self.frozen[i] || set.arrest[i].is_slow()));
         // 4. Work items.
         let mut lock_items: Vec<Work> = Vec::with_capacity(lock);
         let mut other_items: Vec<Work> = Vec::with_capacity(moving - lock);
@@ -407,7 +407,7 @@ impl Dem {
                 u: u0[i],
                 u_at: set.position[i],
                 springs: std::mem::take(&mut set.springs[i]),
-                slow_time: set.slow_time[i],
+                arrest: set.arrest[i],
                 x0: set.position[i],
                 reach: self.reach[i],
                 wall_free: wall_gap[i] > 2.0 * self.reach[i],
@@ -458,7 +458,7 @@ impl Dem {
                             set.velocity[w.i] = w0.v;
                             set.omega[w.i] = w0.om;
                             self.frozen[w.i] = false;
-                            self.slow[w.i] = w0.slow_time > 0.0;
+                            self.slow[w.i] = w0.arrest.is_slow();
                         }
                     }
                     let group = LockGroup {
@@ -506,7 +506,7 @@ impl Dem {
             set.velocity[i] = w.v;
             set.omega[i] = w.om;
             set.springs[i] = w.springs;
-            set.slow_time[i] = w.slow_time;
+            set.arrest[i] = w.arrest;
             st.particle_steps += w.steps;
             st.contact_particle_steps += w.contact_steps;
             st.touching_particle_steps += w.touching_steps;
@@ -730,7 +730,7 @@ impl LockGroup<'_, '_> {
             st.lock_substeps += 1;
             let mut cut = false;
             for w in items.iter() {
-                slow[w.i] = w.slow_time > 0.0 || w.retained.is_some();
+                slow[w.i] = w.arrest.is_slow() || w.retained.is_some();
                 if w.retained.is_some() {
                     frozen[w.i] = true;
                 }

@@ -292,3 +292,56 @@ fn release_rules() {
     assert!(!released(u, stronger, Mechanism::Straining, &cap));
     assert!(released(u, reversed, Mechanism::Straining, &cap));
 }
+
+/// The arrest clock over steps of `h` s at the given centres (m) and speeds (m/s), in contact,
+/// under U_s = 1 mm/s for a 10 µm particle: the 1-based step at which it is retained, if any.
+fn retained_at(steps: impl Iterator<Item = ([f64; 3], f64)>, h: f64) -> Option<usize> {
+    let cap = CaptureParams::default();
+    let mut clock = Arrest::STOPPED;
+    for (k, (x, speed)) in steps.enumerate() {
+        if clock.advance(true, x, speed, 1e-3, 10e-6, h, &cap) {
+            return Some(k + 1);
+        }
+    }
+    None
+}
+
+#[test]
+fn arrest_clock_retains_slow_and_vibrating_particles_and_not_moving_ones() {
+    let cap = CaptureParams::default();
+    // defaults: threshold 0.05 × 1 mm/s = 50 µm/s; hold 0.2 × 10 µm / 1 mm/s = 2 ms;
+    // hold radius 0.05 × 0.2 × 10 µm = 100 nm
+    let (thr, hold, r_hold) = (5e-5, 2e-3, 1e-7);
+    let h = 1e-5; // 200 steps to the hold
+                  // slower than the threshold at every step: retained at the step the hold is reached, as
+                  // under the instantaneous-speed rule
+    let creeping = (0..1000).map(|k| ([0.5 * thr * h * k as f64, 0.0, 0.0], 0.5 * thr));
+    let at = retained_at(creeping, h).unwrap();
+    assert!((at as f64 * h - hold).abs() <= 1.0001 * h, "{at}");
+    // vibrating in place (a particle wedged where the wall normal flips each step): the
+    // instantaneous speed is 4 × the threshold on every other step, the centre stays within
+    // 0.3 r_hold of where it first slowed: retained after the same hold
+    let vibrating = (0..1000).map(|k| {
+        let s = if k % 2 == 0 { 1.0 } else { -1.0 };
+        (
+            [0.3 * r_hold * s, 0.0, 0.0],
+            if k % 2 == 0 { 0.5 } else { 4.0 } * thr,
+        )
+    });
+    let at = retained_at(vibrating, h).unwrap();
+    assert!((at as f64 * h - hold).abs() <= 1.0001 * h, "{at}");
+    // moving at twice the threshold: the clock never starts
+    let moving = (0..10_000).map(|k| ([2.0 * thr * h * k as f64, 0.0, 0.0], 2.0 * thr));
+    assert_eq!(retained_at(moving, h), None);
+    // slow at one step, then drifting at twice the threshold while reporting slow speeds (a
+    // particle sliding along a crease with a vibrating velocity): it leaves the hold radius in
+    // half the hold, and its clock restarts from there, so it is never retained
+    let sliding = (0..10_000).map(|k| ([2.0 * thr * h * k as f64, 0.0, 0.0], 0.5 * thr));
+    assert_eq!(retained_at(sliding, h), None);
+    // losing contact stops the clock
+    let mut clock = Arrest::STOPPED;
+    assert!(!clock.advance(true, [0.0; 3], 0.0, 1e-3, 10e-6, h, &cap));
+    assert!(clock.is_slow());
+    assert!(!clock.advance(false, [0.0; 3], 0.0, 1e-3, 10e-6, h, &cap));
+    assert_eq!(clock, Arrest::STOPPED);
+}

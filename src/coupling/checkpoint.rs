@@ -236,7 +236,7 @@ mod tests {
         e.u64(9);
         assert_eq!(
             read_header(&e.bytes).unwrap_err().to_string(),
-            "checkpoint format 9; this poretrap reads format 1 (resume with the poretrap that wrote it)"
+            "checkpoint format 9; this poretrap reads format 2 (resume with the poretrap that wrote it)"
         );
         let mut out = Enc::new();
         assert_eq!(

@@ -15,8 +15,13 @@
 //!   opposite to the slip, and only g_c · n_c = 0 (1 equation).
 //!
 //! The contacts start sticking; one whose friction would exceed μ_f N_c slides, and the slip
-//! directions are iterated to a fixed point. A contact that would pull (N_c < 0) separates:
-//! then the cluster is resolved in contact steps. The overlaps are the Hertz overlaps of N_c.
+//! directions are iterated to a fixed point with diminishing steps (the k-th update moves the
+//! direction 1/(k+2) of the way to the new one): the plain update falls into two-cycles, the
+//! direction flipping by ~115° every iteration (a quarter of random pairs on a grain, and a
+//! third of the quickstart's failed plans, never settled), and a fixed half step still cycles.
+//! Only a state whose slip directions agree with the friction to 0.9999 is accepted, so the
+//! steps change which states are found, not what a state is. A contact that would pull
+//! (N_c < 0) separates: then the cluster is resolved in contact steps. The overlaps are the Hertz overlaps of N_c.
 //!
 //! A cluster is advanced this way only when every member has relaxed onto the steady state
 //! (velocity within 20 % of the steady one, normal relative velocities below 5 % of the drift),
@@ -31,7 +36,7 @@ use super::contact::{static_overlap, tangential_stiffness};
 use super::integrate::{dot, drift, faxen, norm, Bodies, Env, Work};
 use super::rolling::GLIDE_LENGTH;
 use super::state::{Spring, WALL};
-use crate::geom::{cross, scale, sub, unit};
+use crate::geom::{add, cross, scale, sub, unit};
 use std::f64::consts::PI;
 
 /// Largest number of contacts solved as one cluster (3 unknowns each).
@@ -67,6 +72,20 @@ pub(super) struct ClusterPlan {
     contacts: Vec<Contact>,
     /// Longest step the plan allows, s.
     pub h: f64,
+}
+
+/// Slip-direction iterations of the friction fixed point (`Geometry::solve`).
+const FRICTION_ITERATIONS: usize = 64;
+
+/// Why a cluster has no quasi-static state at some positions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum NoSteadyState {
+    /// A contact would pull: it separates.
+    Separates,
+    /// A wall normal is undefined, or the contact equations are singular.
+    Degenerate,
+    /// The friction iteration did not settle within `FRICTION_ITERATIONS`.
+    Unsettled,
 }
 
 /// Quasi-static state of the cluster at some positions.
@@ -143,9 +162,8 @@ impl Geometry<'_> {
         }
     }
 
-    /// The quasi-static state at positions `xs` (module doc), or `None` when a contact would
-    /// separate or the friction iteration does not settle.
-    fn solve(&self, xs: &[[f64; 3]], contacts: &[Contact]) -> Option<Solution> {
+    /// The quasi-static state at positions `xs` (module doc), or why there is none.
+    fn solve(&self, xs: &[[f64; 3]], contacts: &[Contact]) -> Result<Solution, NoSteadyState> {
         let p = self.env.p;
         let mu = p.fluid_viscosity;
         let nm = xs.len();
@@ -175,7 +193,7 @@ impl Geometry<'_> {
         for c in contacts {
             let (n, rb) = self.normal(xs, c);
             if n == [0.0; 3] {
-                return None;
+                return Err(NoSteadyState::Degenerate);
             }
             let a = self.radius[c.k];
             normal.push(n);
@@ -225,7 +243,7 @@ impl Geometry<'_> {
         // sticking / sliding iteration
         let mut sliding: Vec<Option<[f64; 3]>> = vec![None; nc];
         let mut force = vec![[0.0; 3]; nc];
-        for _ in 0..8 {
+        for it in 0..FRICTION_ITERATIONS {
             // reduced unknowns y: 3 per sticking contact, 1 per sliding one (F = N (n + μ t̂))
             let mut col_of = Vec::with_capacity(nc);
             let mut nu = 0;
@@ -270,7 +288,7 @@ impl Geometry<'_> {
                     }
                 }
             }
-            let y = solve_dense(a, rhs)?;
+            let y = solve_dense(a, rhs).ok_or(NoSteadyState::Degenerate)?;
             for c in 0..nc {
                 force[c] = match sliding[c] {
                     None => [y[col_of[c]], y[col_of[c] + 1], y[col_of[c] + 2]],
@@ -290,7 +308,7 @@ impl Geometry<'_> {
                 let n = normal[c];
                 let fnorm = dot(force[c], n);
                 if fnorm < 0.0 {
-                    return None; // pulls: the contact separates
+                    return Err(NoSteadyState::Separates);
                 }
                 let ft = sub(force[c], scale(n, fnorm));
                 match sliding[c] {
@@ -314,7 +332,9 @@ impl Geometry<'_> {
                         let sm = norm(slip);
                         let t_new = if sm > 0.0 { scale(slip, -1.0 / sm) } else { t };
                         if dot(t_new, t) < 0.9999 {
-                            sliding[c] = Some(t_new);
+                            // diminishing steps toward the new direction (1/2, 1/3, …)
+                            let beta = 1.0 / (2.0 + it as f64);
+                            sliding[c] = Some(unit(add(scale(t, 1.0 - beta), scale(t_new, beta))));
                             changed = true;
                         }
                     }
@@ -339,7 +359,7 @@ impl Geometry<'_> {
                 let overlap = (0..nc)
                     .map(|c| static_overlap(p, reff[c], dot(force[c], normal[c])))
                     .collect();
-                return Some(Solution {
+                return Ok(Solution {
                     v,
                     om,
                     u,
@@ -349,7 +369,7 @@ impl Geometry<'_> {
                 });
             }
         }
-        None
+        Err(NoSteadyState::Unsettled)
     }
 
     /// Puts every contact back at its overlap (three Gauss–Seidel passes, module doc).
@@ -412,14 +432,14 @@ impl Geometry<'_> {
             })
             .collect();
         self.project(&mut xm, contacts, &s0.overlap);
-        let sm = self.solve(&xm, contacts)?;
+        let sm = self.solve(&xm, contacts).ok()?;
         let mut x1: Vec<[f64; 3]> = x0
             .iter()
             .zip(&sm.v)
             .map(|(x, v)| [x[0] + h * v[0], x[1] + h * v[1], x[2] + h * v[2]])
             .collect();
         self.project(&mut x1, contacts, &sm.overlap);
-        let s1 = self.solve(&x1, contacts)?;
+        let s1 = self.solve(&x1, contacts).ok()?;
         let smooth = contacts.iter().enumerate().all(|(c, ct)| {
             ct.partner != Partner::Wall
                 || (dot(s0.normal[c], sm.normal[c]) >= NORMAL_COS
@@ -508,7 +528,7 @@ pub(super) fn plan(
         radius: members.iter().map(|&m| b.radius[items[m].i]).collect(),
     };
     let xs: Vec<[f64; 3]> = members.iter().map(|&m| items[m].x).collect();
-    let s0 = geo.solve(&xs, &contacts)?;
+    let s0 = geo.solve(&xs, &contacts).ok()?;
     // relaxed onto the steady state?
     let mut wmax = 0.0f64;
     for (k, u) in s0.u.iter().enumerate() {
@@ -601,7 +621,7 @@ pub(super) fn advance(
         radius: plan.members.iter().map(|&m| b.radius[items[m].i]).collect(),
     };
     let xs: Vec<[f64; 3]> = plan.members.iter().map(|&m| items[m].x).collect();
-    let Some(s0) = geo.solve(&xs, &plan.contacts) else {
+    let Ok(s0) = geo.solve(&xs, &plan.contacts) else {
         return false;
     };
     let Some((x1, s1, _)) = geo.path(&xs, &plan.contacts, &s0, h) else {
@@ -655,4 +675,164 @@ pub(super) fn advance(
         }
     }
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::native::dem::contact::ContactLaw;
+    use crate::native::dem::params::DemParams;
+    use crate::native::dem::state::ParticleSet;
+    use crate::native::dem::tests::floor_box;
+    use crate::native::dem::walls::WallField;
+    use crate::native::dem::FluidVelocity;
+
+    /// u = u0 + ∇u · (x − x0), m/s.
+    struct Linear {
+        u0: [f64; 3],
+        grad: [[f64; 3]; 3],
+        x0: [f64; 3],
+    }
+    impl FluidVelocity for Linear {
+        fn velocity(&self, x: [f64; 3]) -> [f64; 3] {
+            let d = sub(x, self.x0);
+            let mut u = self.u0;
+            for (q, row) in self.grad.iter().enumerate() {
+                u[q] += dot(*row, d);
+            }
+            u
+        }
+    }
+
+    /// Deterministic uniform numbers in [−1, 1) (xorshift64*).
+    struct Draw(u64);
+    impl Draw {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            let r = self.0.wrapping_mul(0x2545_f491_4f6c_dd1d);
+            (r >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+    }
+
+    /// Relative velocity of the contact points of contact `c` (first body minus partner), m/s.
+    fn contact_slip(
+        s: &Solution,
+        xs: &[[f64; 3]],
+        radius: &[f64],
+        c: &Contact,
+        n: [f64; 3],
+    ) -> [f64; 3] {
+        let a = radius[c.k];
+        let own = add(s.v[c.k], cross(s.om[c.k], scale(n, -a)));
+        match c.partner {
+            Partner::Member(l) => sub(own, add(s.v[l], cross(s.om[l], scale(n, radius[l])))),
+            _ => {
+                let _ = xs;
+                own
+            }
+        }
+    }
+
+    #[test]
+    fn a_pair_on_a_grain_settles_into_a_coulomb_consistent_steady_state() {
+        let p = DemParams::default();
+        let law = ContactLaw::new(&p);
+        let h = 2e-6;
+        let walls = WallField::from_mask(&floor_box([40, 40, 20], h, 4)).unwrap();
+        let floor = 4.0 * h;
+        let a = 5e-6;
+        let mut draw = Draw(0x9e37_79b9_7f4a_7c15);
+        let (mut settled, mut separates, mut unsettled) = (0, 0, 0);
+        for _ in 0..2000 {
+            // member 0 on the floor, member 1 touching it from above at a random angle
+            let x0 = [40e-6, 40e-6, floor + a - 1e-9];
+            let mut n = [draw.next(), draw.next(), 0.5 * (draw.next() + 1.0)];
+            n = unit(n);
+            let x1 = add(x0, scale(n, 2.0 * a - 1e-9));
+            let mut set = ParticleSet::new();
+            set.push(x0, [0.0; 3], a);
+            set.push(x1, [0.0; 3], a);
+            let frozen = vec![false; 2];
+            let b = Bodies::of(&set, &frozen, &frozen);
+            // a shear flow of ~1 mm/s over a radius, of random orientation
+            let mut grad = [[0.0; 3]; 3];
+            for row in grad.iter_mut() {
+                *row = [draw.next(), draw.next(), draw.next()].map(|g| 200.0 * g);
+            }
+            let fluid = Linear {
+                u0: [
+                    1e-3 * draw.next(),
+                    1e-3 * draw.next(),
+                    -1e-4 * (draw.next() + 1.0),
+                ],
+                grad,
+                x0,
+            };
+            let env = Env {
+                p: &p,
+                law: &law,
+                walls: &walls,
+                fluid: &fluid,
+                dt: 1e-7,
+            };
+            let geo = Geometry {
+                env: &env,
+                b: &b,
+                radius: vec![a, a],
+            };
+            let mut contacts = vec![
+                Contact {
+                    k: 0,
+                    partner: Partner::Wall,
+                },
+                Contact {
+                    k: 0,
+                    partner: Partner::Member(1),
+                },
+            ];
+            if walls.distance_and_normal(x1).0 < a {
+                contacts.push(Contact {
+                    k: 1,
+                    partner: Partner::Wall,
+                });
+            }
+            let xs = [x0, x1];
+            match geo.solve(&xs, &contacts) {
+                Ok(s) => {
+                    settled += 1;
+                    for (c, ct) in contacts.iter().enumerate() {
+                        let n = s.normal[c];
+                        let f = s.force[c];
+                        let fnorm = dot(f, n);
+                        let ft = sub(f, scale(n, fnorm));
+                        let g = contact_slip(&s, &xs, &geo.radius, ct, n);
+                        let gt = sub(g, scale(n, dot(g, n)));
+                        let scale_v = 1e-3;
+                        assert!(fnorm >= 0.0);
+                        assert!(dot(g, n).abs() < 1e-6 * scale_v, "normal velocity {g:?}");
+                        assert!(
+                            norm(ft) <= p.friction * fnorm * (1.0 + 1e-6),
+                            "{ft:?} {fnorm}"
+                        );
+                        if norm(ft) < p.friction * fnorm * (1.0 - 1e-6) {
+                            assert!(norm(gt) < 1e-6 * scale_v, "sticking contact slips {gt:?}");
+                        } else if norm(gt) > 1e-6 * scale_v {
+                            // sliding: friction opposes the slip
+                            let cos = -dot(ft, gt) / (norm(ft) * norm(gt));
+                            assert!(cos > 0.999, "friction along the slip: cos {cos}");
+                        }
+                    }
+                }
+                Err(NoSteadyState::Separates) => separates += 1,
+                Err(NoSteadyState::Unsettled) => unsettled += 1,
+                Err(NoSteadyState::Degenerate) => {}
+            }
+        }
+        // the plain 8-iteration update settled 369 and left 529 unsettled
+        eprintln!("settled {settled}, separates {separates}, unsettled {unsettled} of 2000");
+        assert!(settled >= 850, "{settled}");
+        assert!(unsettled <= 20, "{unsettled}");
+    }
 }

@@ -14,7 +14,7 @@ flow:
   pressure_drop: 1 Pa
   fluid: { viscosity: 1 mPa s, density: 1000 kg/m3 }
 # 10 µm quartz particles at 2 % by volume, injected at a Darcy velocity of 1 mm/s for five pore
-# volumes (about 2,200 particles; about four minutes on 2 cores); retained particles clog the pore
+# volumes (about 2,200 particles; about two minutes on 2 cores); retained particles clog the pore
 # space as they are caught, and five pore volumes give λ(σ) windows enough for a fit.
 particles:
   diameter: 10 um

@@ -686,6 +686,7 @@ mod tests {
     use crate::native::dem::tests::floor_box;
     use crate::native::dem::walls::WallField;
     use crate::native::dem::FluidVelocity;
+    use rand::{Rng, SeedableRng};
 
     /// u = u0 + ∇u · (x − x0), m/s.
     struct Linear {
@@ -704,34 +705,13 @@ mod tests {
         }
     }
 
-    /// Deterministic uniform numbers in [−1, 1) (xorshift64*).
-    struct Draw(u64);
-    impl Draw {
-        fn next(&mut self) -> f64 {
-            self.0 ^= self.0 >> 12;
-            self.0 ^= self.0 << 25;
-            self.0 ^= self.0 >> 27;
-            let r = self.0.wrapping_mul(0x2545_f491_4f6c_dd1d);
-            (r >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-        }
-    }
-
     /// Relative velocity of the contact points of contact `c` (first body minus partner), m/s.
-    fn contact_slip(
-        s: &Solution,
-        xs: &[[f64; 3]],
-        radius: &[f64],
-        c: &Contact,
-        n: [f64; 3],
-    ) -> [f64; 3] {
+    fn contact_slip(s: &Solution, radius: &[f64], c: &Contact, n: [f64; 3]) -> [f64; 3] {
         let a = radius[c.k];
         let own = add(s.v[c.k], cross(s.om[c.k], scale(n, -a)));
         match c.partner {
             Partner::Member(l) => sub(own, add(s.v[l], cross(s.om[l], scale(n, radius[l])))),
-            _ => {
-                let _ = xs;
-                own
-            }
+            _ => own,
         }
     }
 
@@ -743,12 +723,13 @@ mod tests {
         let walls = WallField::from_mask(&floor_box([40, 40, 20], h, 4)).unwrap();
         let floor = 4.0 * h;
         let a = 5e-6;
-        let mut draw = Draw(0x9e37_79b9_7f4a_7c15);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut draw = || rng.gen_range(-1.0..1.0);
         let (mut settled, mut separates, mut unsettled) = (0, 0, 0);
         for _ in 0..2000 {
             // member 0 on the floor, member 1 touching it from above at a random angle
             let x0 = [40e-6, 40e-6, floor + a - 1e-9];
-            let mut n = [draw.next(), draw.next(), 0.5 * (draw.next() + 1.0)];
+            let mut n = [draw(), draw(), 0.5 * (draw() + 1.0)];
             n = unit(n);
             let x1 = add(x0, scale(n, 2.0 * a - 1e-9));
             let mut set = ParticleSet::new();
@@ -759,14 +740,10 @@ mod tests {
             // a shear flow of ~1 mm/s over a radius, of random orientation
             let mut grad = [[0.0; 3]; 3];
             for row in grad.iter_mut() {
-                *row = [draw.next(), draw.next(), draw.next()].map(|g| 200.0 * g);
+                *row = [draw(), draw(), draw()].map(|g| 200.0 * g);
             }
             let fluid = Linear {
-                u0: [
-                    1e-3 * draw.next(),
-                    1e-3 * draw.next(),
-                    -1e-4 * (draw.next() + 1.0),
-                ],
+                u0: [1e-3 * draw(), 1e-3 * draw(), -1e-4 * (draw() + 1.0)],
                 grad,
                 x0,
             };
@@ -807,7 +784,7 @@ mod tests {
                         let f = s.force[c];
                         let fnorm = dot(f, n);
                         let ft = sub(f, scale(n, fnorm));
-                        let g = contact_slip(&s, &xs, &geo.radius, ct, n);
+                        let g = contact_slip(&s, &geo.radius, ct, n);
                         let gt = sub(g, scale(n, dot(g, n)));
                         let scale_v = 1e-3;
                         assert!(fnorm >= 0.0);
@@ -830,7 +807,7 @@ mod tests {
                 Err(NoSteadyState::Degenerate) => {}
             }
         }
-        // the plain 8-iteration update settled 369 and left 529 unsettled
+        // the plain 8-iteration update settled 380 and left 533 unsettled (this draw)
         eprintln!("settled {settled}, separates {separates}, unsettled {unsettled} of 2000");
         assert!(settled >= 850, "{settled}");
         assert!(unsettled <= 20, "{unsettled}");

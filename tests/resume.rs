@@ -9,6 +9,11 @@ use std::time::{Duration, Instant};
 
 mod common;
 use common::poretrap;
+use sha2::Digest;
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
 
 /// The quickstart pack cropped to 48³, 14 µm particles at 5 %: ~155 particles over one pore
 /// volume, several re-solves after painting, captures and releases.
@@ -87,10 +92,31 @@ fn results_without_timings(out: &Path) -> serde_json::Value {
     v
 }
 
+/// The particle series: vtk/particles.pvd and every frame it lists, in order.
+fn particle_series(out: &Path) -> Vec<String> {
+    let mut files = vec!["vtk/particles.pvd".to_string()];
+    let mut frames: Vec<String> = std::fs::read_dir(out.join("vtk/particles"))
+        .unwrap()
+        .map(|e| format!("vtk/particles/{}", e.unwrap().file_name().to_string_lossy()))
+        .collect();
+    frames.sort();
+    files.extend(frames);
+    files
+}
+
 fn assert_same_outputs(reference: &Path, resumed: &Path) {
-    for f in ["events.csv", "tables/intervals.csv", "vtk/flow_x.vti"] {
-        let a = std::fs::read(reference.join(f)).unwrap();
-        let b = std::fs::read(resumed.join(f)).unwrap();
+    let series = particle_series(reference);
+    assert_eq!(
+        series,
+        particle_series(resumed),
+        "the particle series' files"
+    );
+    let pvd = std::fs::read_to_string(reference.join("vtk/particles.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet ").count(), series.len() - 1, "{pvd}");
+    let fixed = ["events.csv", "tables/intervals.csv", "vtk/flow_x.vti"];
+    for f in fixed.iter().map(|f| f.to_string()).chain(series) {
+        let a = std::fs::read(reference.join(&f)).unwrap();
+        let b = std::fs::read(resumed.join(&f)).unwrap();
         assert!(
             a == b,
             "{f} differs after resuming ({} vs {} bytes)",
@@ -143,6 +169,34 @@ fn killed_and_terminated_runs_resume_to_bit_identical_results() {
     assert!(note.contains("resuming from"), "{note}");
     println!("SIGKILL at {seen}");
     assert_same_outputs(&reference, &killed);
+
+    // A damaged checkpoint (twenty scattered byte flips) is refused by its checksum, with the
+    // file named, before any of it is decoded (it once panicked in the velocity sampler).
+    let damaged = d.join("damaged");
+    let mut child = spawn(d, "damaged");
+    wait_for_checkpoint(&mut child, &damaged, 2);
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let file = damaged.join("checkpoints/x.bin");
+    let mut bytes = std::fs::read(&file).unwrap();
+    let recorded = hex(&bytes[bytes.len() - 32..]);
+    let n = bytes.len();
+    for k in 1..=20 {
+        bytes[k * n / 21] ^= 0x5a;
+    }
+    std::fs::write(&file, &bytes).unwrap();
+    let actual = hex(&sha2::Sha256::digest(&bytes[..n - 32]));
+    let o = poretrap(d, &["run", "--resume", "damaged"]);
+    assert_eq!(o.status, Some(1), "{}", o.log());
+    assert_eq!(
+        o.stderr.lines().last().unwrap_or_default(),
+        format!(
+            "error: damaged/checkpoints/x.bin: damaged: the SHA-256 of its contents is {actual}, the checkpoint recorded {recorded} (a disk or copy error, or an edit); it cannot be resumed"
+        ),
+        "{}",
+        o.log()
+    );
+    assert!(!damaged.join("results.json").exists());
 
     // SIGTERM: the run checkpoints at the next interval boundary and exits with status 75.
     let termed = d.join("termed");

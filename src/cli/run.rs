@@ -14,9 +14,13 @@ pub struct Args {
     /// The manifest (YAML).
     #[arg(required_unless_present = "resume", conflicts_with = "resume")]
     manifest: Option<PathBuf>,
-    /// Output folder (created; existing results in it are replaced).
+    /// Output folder: created, or an existing empty one (see --force).
     #[arg(long, required_unless_present = "resume", conflicts_with = "resume")]
     out: Option<PathBuf>,
+    /// Run into an output folder that holds files: poretrap's own outputs in it (plan.yaml,
+    /// results.json, tables/, vtk/, checkpoints/, ...) are removed first; other files stay.
+    #[arg(long, conflicts_with = "resume")]
+    force: bool,
     /// Continue the run in this output folder from its last checkpoint (checkpoints/), with
     /// the plan.yaml stored there; without a checkpoint the run starts from the beginning.
     #[arg(long, value_name = "DIR")]
@@ -97,6 +101,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         command: std::env::args().collect(),
         checkpoint_every_s: args.checkpoint_every,
         resume: args.resume.is_some(),
+        force: args.force,
     };
     let results = match poretrap::pipeline::run::run(&loaded.plan, &options) {
         Ok(r) => r,

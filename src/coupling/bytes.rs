@@ -15,6 +15,10 @@ pub enum DecodeError {
     BadValue { what: &'static str, value: u64 },
     #[error("expected section '{expected}', found '{found}'")]
     BadTag { expected: String, found: String },
+    /// The values decode but do not fit together (an index outside its grid, arrays of
+    /// different lengths): a checkpoint that was written by something else.
+    #[error("inconsistent {what}: {detail}")]
+    Inconsistent { what: &'static str, detail: String },
 }
 
 /// Appends values to a byte vector.

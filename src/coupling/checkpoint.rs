@@ -1,6 +1,8 @@
 //! Checkpoints of the coupling loop: a header (what run it belongs to), the loop's progress
 //! (interval, time, painted spheres, events and interval records so far), then the flow and
-//! particle solvers' own states, in one byte string. Pure: the pipeline writes and reads files.
+//! particle solvers' own states, in one byte string, closed by the SHA-256 of everything before
+//! it (32 bytes), so a damaged file is refused before any of it is decoded. Pure: the pipeline
+//! writes and reads files.
 
 use super::bytes::{Dec, DecodeError, Enc};
 use super::native_state::{mechanism_code, mechanism_of};
@@ -11,8 +13,11 @@ use crate::native::dem::{EventKind, ParticleEvent};
 use anyhow::{bail, Context, Result};
 
 const MAGIC: &str = "poretrap-checkpoint";
-/// Bumped whenever the layout changes; older checkpoints are refused by name.
-pub const FORMAT_VERSION: u64 = 2;
+/// Bumped whenever the layout changes; older checkpoints are refused by name. 3: the SHA-256
+/// trailer and the particle frames' series.
+pub const FORMAT_VERSION: u64 = 3;
+/// Bytes of the SHA-256 trailer.
+const DIGEST_BYTES: usize = 32;
 
 /// What run a checkpoint belongs to.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -41,15 +46,29 @@ pub fn encode(
     flow.save_state(&mut e)?;
     particles.save_state(&mut e)?;
     e.tag("end");
+    let digest = sha256(&e.bytes);
+    e.bytes.extend_from_slice(&digest);
     Ok(e.bytes)
 }
 
-/// Only the header (to check that a checkpoint belongs to this run before restoring it).
-pub fn read_header(bytes: &[u8]) -> Result<Header> {
-    read_header_from(&mut Dec::new(bytes))
+fn sha256(bytes: &[u8]) -> [u8; DIGEST_BYTES] {
+    use sha2::{Digest, Sha256};
+    Sha256::digest(bytes).into()
 }
 
-fn read_header_from(d: &mut Dec) -> Result<Header> {
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Only the header (to check that a checkpoint belongs to this run before restoring it); the
+/// checksum is verified first, so a damaged file is never decoded further.
+pub fn read_header(bytes: &[u8]) -> Result<Header> {
+    read_header_from(&mut Dec::new(verified_contents(bytes)?))
+}
+
+/// The contents before the trailer, once the magic, the format version and the SHA-256 check.
+fn verified_contents(bytes: &[u8]) -> Result<&[u8]> {
+    let mut d = Dec::new(bytes);
     let magic = d.str("magic").unwrap_or_default();
     if magic != MAGIC {
         bail!("not a poretrap checkpoint");
@@ -60,6 +79,24 @@ fn read_header_from(d: &mut Dec) -> Result<Header> {
             "checkpoint format {version}; this poretrap reads format {FORMAT_VERSION} (resume with the poretrap that wrote it)"
         );
     }
+    let Some(split) = bytes.len().checked_sub(DIGEST_BYTES) else {
+        bail!("truncated: {} bytes, no checksum", bytes.len());
+    };
+    let (contents, recorded) = bytes.split_at(split);
+    let actual = sha256(contents);
+    if actual != recorded {
+        bail!(
+            "damaged: the SHA-256 of its contents is {}, the checkpoint recorded {} (a disk or copy error, or an edit); it cannot be resumed",
+            hex(&actual),
+            hex(recorded)
+        );
+    }
+    Ok(contents)
+}
+
+fn read_header_from(d: &mut Dec) -> Result<Header> {
+    d.str("magic")?;
+    d.u64("format version")?;
     let plan_sha256 = d.str("plan hash")?;
     let axis = match d.usize("axis")? {
         i @ 0..=2 => Axis::from_index(i),
@@ -79,7 +116,7 @@ pub fn restore(
     flow: &mut dyn FlowSolver,
     particles: &mut dyn ParticleSolver,
 ) -> Result<(Header, LoopState, Box<dyn SolvedFlow>)> {
-    let mut d = Dec::new(bytes);
+    let mut d = Dec::new(verified_contents(bytes)?);
     let header = read_header_from(&mut d)?;
     let state = decode_state(&mut d).context("loop state")?;
     let current = flow.restore_state(&mut d).context("flow solver state")?;
@@ -226,7 +263,28 @@ mod tests {
         e.str("ab");
         e.usize(1);
         e.usize(2);
+        let digest = sha256(&e.bytes);
+        e.bytes.extend_from_slice(&digest);
         assert_eq!(read_header(&e.bytes).unwrap(), header);
+        // one flipped bit anywhere (here in the plan hash) is refused, naming both digests
+        let mut damaged = e.bytes.clone();
+        damaged[40] ^= 0x10;
+        assert_eq!(
+            read_header(&damaged).unwrap_err().to_string(),
+            format!(
+                "damaged: the SHA-256 of its contents is {}, the checkpoint recorded {} (a disk or copy error, or an edit); it cannot be resumed",
+                hex(&sha256(&damaged[..damaged.len() - 32])),
+                hex(&digest)
+            )
+        );
+        assert_eq!(
+            read_header(&e.bytes[..e.bytes.len() - 1])
+                .unwrap_err()
+                .to_string()
+                .split(':')
+                .next(),
+            Some("damaged")
+        );
         assert_eq!(
             read_header(b"garbage").unwrap_err().to_string(),
             "not a poretrap checkpoint"
@@ -236,7 +294,15 @@ mod tests {
         e.u64(9);
         assert_eq!(
             read_header(&e.bytes).unwrap_err().to_string(),
-            "checkpoint format 9; this poretrap reads format 2 (resume with the poretrap that wrote it)"
+            "checkpoint format 9; this poretrap reads format 3 (resume with the poretrap that wrote it)"
+        );
+        let mut e = Enc::new();
+        e.str(MAGIC);
+        e.u64(FORMAT_VERSION);
+        e.bytes.truncate(e.bytes.len() - 1);
+        assert_eq!(
+            read_header(&e.bytes).unwrap_err().to_string(),
+            "truncated: needed 1 more bytes at offset 27 while reading format version"
         );
         let mut out = Enc::new();
         assert_eq!(

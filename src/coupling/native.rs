@@ -155,6 +155,16 @@ impl FlowSolver for NativeFlow {
             .map(|_| input.usize("solver iterations"))
             .collect::<Result<_, _>>()?;
         let field = decode_field(input)?;
+        // the clean flow is solved afresh before a restore: the saved field must be on its grid
+        if let Some(clean) = &self.last {
+            if field.dims != clean.dims {
+                bail!(
+                    "checkpoint: the saved flow is on a {:?} voxel grid, this run's on {:?}",
+                    field.dims,
+                    clean.dims
+                );
+            }
+        }
         if field.axis != self.params.axis {
             bail!(
                 "checkpoint: the saved flow is along {}, this run along {}",

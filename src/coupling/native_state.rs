@@ -67,10 +67,24 @@ pub fn decode_particles(d: &mut Dec) -> Result<ParticleSet, DecodeError> {
     let mut set = ParticleSet::new();
     for _ in 0..n {
         set.id.push(d.u64("particle id")?);
-        set.position.push(d.v3("position")?);
+        let position = d.v3("position")?;
+        if position.iter().any(|x| !x.is_finite()) {
+            return Err(DecodeError::Inconsistent {
+                what: "particle position",
+                detail: format!("{position:?} m"),
+            });
+        }
+        set.position.push(position);
         set.velocity.push(d.v3("velocity")?);
         set.omega.push(d.v3("angular velocity")?);
-        set.radius.push(d.f64("radius")?);
+        let radius = d.f64("radius")?;
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(DecodeError::Inconsistent {
+                what: "particle radius",
+                detail: format!("{radius} m"),
+            });
+        }
+        set.radius.push(radius);
         let state = match d.u8("particle state")? {
             0 => ParticleState::Free,
             c => ParticleState::Retained {
@@ -179,7 +193,58 @@ pub fn encode_field(e: &mut Enc, f: &FluidField) {
     e.f64s(&f.pressure);
 }
 
+/// The saved Stokes field, checked to fit together before anything indexes with it.
 pub fn decode_field(d: &mut Dec) -> Result<FluidField, DecodeError> {
+    let field = decode_field_values(d)?;
+    check_field(&field)?;
+    Ok(field)
+}
+
+/// What [`crate::native::stokes::VelocitySampler`] relies on: a grid of at most `u32::MAX`
+/// voxels, fluid cells inside it, one face velocity per cell and component,
+/// one pressure per cell, outlet cells inside the grid with one velocity each.
+fn check_field(f: &FluidField) -> Result<(), DecodeError> {
+    let bad = |what, detail: String| DecodeError::Inconsistent { what, detail };
+    let voxels = f
+        .dims
+        .iter()
+        .try_fold(1usize, |n, &d| n.checked_mul(d))
+        .filter(|&n| n > 0 && n <= u32::MAX as usize)
+        .ok_or_else(|| {
+            bad(
+                "flow grid",
+                format!("{:?} is not a grid of 1 to {} voxels", f.dims, u32::MAX),
+            )
+        })?;
+    let cells = f.cells.len();
+    for (what, list) in [("fluid cells", &f.cells), ("outlet cells", &f.outlet_cells)] {
+        if let Some(&l) = list.iter().find(|&&l| l as usize >= voxels) {
+            return Err(bad(
+                what,
+                format!("voxel {l} outside the {voxels}-voxel grid {:?}", f.dims),
+            ));
+        }
+    }
+    let lengths = [
+        ("face velocity x", f.face_velocity[0].len(), cells),
+        ("face velocity y", f.face_velocity[1].len(), cells),
+        ("face velocity z", f.face_velocity[2].len(), cells),
+        ("pressure", f.pressure.len(), cells),
+        (
+            "outlet velocity",
+            f.outlet_velocity.len(),
+            f.outlet_cells.len(),
+        ),
+    ];
+    for (what, n, want) in lengths {
+        if n != want {
+            return Err(bad(what, format!("{n} values for {want} cells")));
+        }
+    }
+    Ok(())
+}
+
+fn decode_field_values(d: &mut Dec) -> Result<FluidField, DecodeError> {
     d.tag("stokes-field")?;
     let dims = [d.usize("dims")?, d.usize("dims")?, d.usize("dims")?];
     let voxel_size = d.f64("voxel size")?;
@@ -271,6 +336,103 @@ pub fn decode_field(d: &mut Dec) -> Result<FluidField, DecodeError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::image::voxel::PoreMask;
+    use crate::native::stokes::{self, StokesParams};
+    use rand::{Rng, SeedableRng};
+
+    /// A 3 x 3 duct along x through 8 x 5 x 5 voxels of 2 µm, solved.
+    fn duct_field() -> FluidField {
+        let dims = [8usize, 5, 5];
+        let mut pore = vec![false; dims.iter().product()];
+        for i in 0..8 {
+            for j in 1..4 {
+                for k in 1..4 {
+                    pore[i + 8 * (j + 5 * k)] = true;
+                }
+            }
+        }
+        let params = StokesParams {
+            tolerance: 1e-8,
+            ..StokesParams::default()
+        };
+        stokes::solve(&PoreMask::new(dims, 2e-6, pore), &params, None, &mut |_| {}).unwrap()
+    }
+
+    /// The decoder below the checksum, fuzzed: 4000 mutations of a saved field and particle set
+    /// (bit flips, and 64-bit words overwritten with large or small values, where the counts and
+    /// indices are) either decode to a state the sampler can use, or are refused; none panics.
+    #[test]
+    fn mutated_states_decode_or_are_refused_without_panicking() {
+        let field = duct_field();
+        let mut set = ParticleSet::new();
+        set.push([4e-6, 5e-6, 5e-6], [1e-3, 0.0, 0.0], 1e-6);
+        let mut e = Enc::new();
+        encode_field(&mut e, &field);
+        encode_particles(&mut e, &set);
+        let clean = e.bytes;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(18);
+        let (mut decoded, mut refused) = (0, 0);
+        for _ in 0..4000 {
+            let mut bytes = clean.clone();
+            for _ in 0..rng.gen_range(1..4) {
+                let at = rng.gen_range(0..bytes.len());
+                if rng.gen_bool(0.5) {
+                    bytes[at] ^= 1 << rng.gen_range(0..8);
+                } else {
+                    let at = at / 8 * 8;
+                    let word: u64 = match rng.gen_range(0..3) {
+                        0 => rng.gen_range(0..1000),
+                        1 => rng.gen(),
+                        _ => u32::MAX as u64 + rng.gen_range(0..3),
+                    };
+                    let end = (at + 8).min(bytes.len());
+                    bytes[at..end].copy_from_slice(&word.to_le_bytes()[..end - at]);
+                }
+            }
+            let mut d = Dec::new(&bytes);
+            match decode_field(&mut d).and_then(|f| Ok((f, decode_particles(&mut d)?))) {
+                // a grid other than the run's is refused by `NativeFlow::restore_state`
+                Ok((f, _)) if f.dims == field.dims => {
+                    decoded += 1;
+                    let sampler = f.sampler();
+                    let _ = sampler.speed_bound();
+                    for p in [[1e-6, 5e-6, 5e-6], [15e-6, 3e-6, 7e-6], [-1.0, 1e300, 0.0]] {
+                        let _ = sampler.velocity(p);
+                    }
+                }
+                Ok(_) | Err(_) => refused += 1,
+            }
+        }
+        assert!(
+            decoded > 100 && refused > 100,
+            "{decoded} decoded, {refused} refused"
+        );
+    }
+
+    #[test]
+    fn an_index_outside_the_grid_is_refused_by_name() {
+        let mut field = duct_field();
+        let last = field.cells.len() - 1;
+        field.cells[last] = 200;
+        let mut e = Enc::new();
+        encode_field(&mut e, &field);
+        assert_eq!(
+            decode_field(&mut Dec::new(&e.bytes))
+                .unwrap_err()
+                .to_string(),
+            "inconsistent fluid cells: voxel 200 outside the 200-voxel grid [8, 5, 5]"
+        );
+        let mut field = duct_field();
+        field.pressure.pop();
+        let mut e = Enc::new();
+        encode_field(&mut e, &field);
+        assert_eq!(
+            decode_field(&mut Dec::new(&e.bytes))
+                .unwrap_err()
+                .to_string(),
+            "inconsistent pressure: 71 values for 72 cells"
+        );
+    }
 
     #[test]
     fn particle_set_round_trips_to_the_same_state_hash() {

@@ -81,7 +81,8 @@ pub fn run_script(v: &JobSpec) -> String {
     s += "if [ -d run/checkpoints ]; then\n";
     s += "  # an earlier job stopped at its time limit or was killed: continue from its checkpoint\n";
     s += "  run_poretrap run --resume run\nelse\n";
-    s += "  run_poretrap run plan.yaml --out run\nfi\nstatus=$?\n";
+    s += "  # a first job, or one that failed before its first checkpoint: this job owns run/\n";
+    s += "  run_poretrap run plan.yaml --out run --force\nfi\nstatus=$?\n";
     s += "if [ \"$status\" = 75 ]; then\n";
     s += "  echo \"poretrap stopped at a checkpoint; submit again (sbatch job.sbatch) to continue\" >&2\nfi\n";
     s += "exit \"$status\"\n";

@@ -18,6 +18,7 @@ pub mod provenance;
 pub mod resolution;
 pub mod run;
 pub mod run_checks;
+pub mod run_folder;
 pub mod scene_plan;
 pub mod sweep;
 

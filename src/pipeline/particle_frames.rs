@@ -19,6 +19,11 @@ pub fn mechanism_code(m: Mechanism) -> f32 {
     }
 }
 
+/// The file of frame `k`, relative to vtk/.
+fn frame_name(k: usize) -> String {
+    format!("particles/particles_{k:04}.vtp")
+}
+
 pub struct FrameWriter<'a> {
     inner: &'a mut dyn ParticleSolver,
     /// The run folder.
@@ -50,7 +55,7 @@ impl<'a> FrameWriter<'a> {
     }
 
     fn write_frame(&mut self, particles: &[ParticleSnapshot]) -> Result<()> {
-        let name = format!("particles/particles_{:04}.vtp", self.frames.len());
+        let name = frame_name(self.frames.len());
         let pos: Vec<[f64; 3]> = particles.iter().map(|p| p.position).collect();
         let arrays = vec![
             PointArray {
@@ -153,10 +158,38 @@ impl ParticleSolver for FrameWriter<'_> {
     fn work(&self) -> ParticleWork {
         self.inner.work()
     }
+    /// The wrapped solver's state, then the series so far (time and file of every frame), so a
+    /// resumed run continues the series instead of restarting it at frame 0.
     fn save_state(&self, out: &mut bytes::Enc) -> Result<()> {
-        self.inner.save_state(out)
+        self.inner.save_state(out)?;
+        out.tag("particle-frames");
+        out.f64(self.time);
+        out.usize(self.frames.len());
+        for (t, name) in &self.frames {
+            out.f64(*t);
+            out.str(name);
+        }
+        Ok(())
     }
     fn restore_state(&mut self, input: &mut bytes::Dec) -> Result<()> {
-        self.inner.restore_state(input)
+        self.inner.restore_state(input)?;
+        input.tag("particle-frames")?;
+        self.time = input.f64("frame time")?;
+        let n = input.usize("frame count")?;
+        let mut frames = Vec::with_capacity(n.min(1 << 16));
+        for k in 0..n {
+            let t = input.f64("frame time")?;
+            let name = input.str("frame file")?;
+            if name != frame_name(k) {
+                return Err(bytes::DecodeError::Inconsistent {
+                    what: "particle frames",
+                    detail: format!("frame {k} is '{name}', expected '{}'", frame_name(k)),
+                }
+                .into());
+            }
+            frames.push((t, name));
+        }
+        self.frames = frames;
+        Ok(())
     }
 }

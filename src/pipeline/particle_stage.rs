@@ -178,6 +178,7 @@ pub fn run_particles(
         pore_volume_time_s: pore_volume_time,
         planned_pore_volumes: particles.pore_volumes,
         clean_permeability_m2: k0,
+        plan_sha256: Some(checkpoints.plan_sha256.clone()),
     };
     write_json(&out.join(SAMPLE_FILE), &sample)?;
     let schedule = Schedule {
@@ -246,7 +247,11 @@ pub fn run_particles(
             )
         }
     };
-    let (state, flow) = match checkpoints.restore(axis, flow_solver, solver)? {
+    // The records are rewritten after every interval (events.csv by the frame writer after the
+    // particles advanced, the interval table here), so an interrupted run can be post-processed;
+    // the frame writer's series is part of the checkpoint, so it restores through it.
+    let mut frames = FrameWriter::new(solver, out.to_path_buf());
+    let (state, flow) = match checkpoints.restore(axis, flow_solver, &mut frames)? {
         Some(restored) => restored,
         None => (LoopState::start(), flow),
     };
@@ -260,9 +265,6 @@ pub fn run_particles(
         &mut no_checkpoints
     };
     let stage = Stage::start("particles");
-    // The records are rewritten after every interval (events.csv by the frame writer after the
-    // particles advanced, the interval table here), so an interrupted run can be post-processed.
-    let mut frames = FrameWriter::new(solver, out.to_path_buf());
     // a resumed run's table starts with the intervals of its checkpoint
     let mut rows: Vec<IntervalRecord> = state.intervals.clone();
     let mut record_error = None;

@@ -71,6 +71,7 @@ pub fn read_records(dir: &Path) -> Result<(SampleInfo, Vec<EventRow>, Vec<Interv
         )
     })?;
     let sample = SampleInfo::from_reader(file, &shown(SAMPLE_FILE)).map_err(anyhow::Error::msg)?;
+    check_same_plan(dir, &sample)?;
     let events = records::from_path(&dir.join("events.csv"), &shown("events.csv"), |f, s| {
         events_from_reader(f, s)
     })?;
@@ -97,6 +98,24 @@ pub fn read_records(dir: &Path) -> Result<(SampleInfo, Vec<EventRow>, Vec<Interv
         );
     }
     Ok((sample, events, intervals))
+}
+
+/// The records must be those of the plan.yaml beside them (a folder that mixes two runs is
+/// refused, not merged).
+fn check_same_plan(dir: &Path, sample: &SampleInfo) -> Result<()> {
+    let plan = dir.join("plan.yaml");
+    let (Some(recorded), Ok(bytes)) = (&sample.plan_sha256, std::fs::read(&plan)) else {
+        return Ok(());
+    };
+    let here = super::checkpoint::sha256_hex(&bytes);
+    if *recorded != here {
+        bail!(
+            "{}: the records (sample.json, events.csv, tables/intervals.csv) were written by a run of another plan.yaml (sha256 {recorded}; {} has sha256 {here}): the folder mixes two runs; run again into a new folder or with --force",
+            dir.display(),
+            plan.display()
+        );
+    }
+    Ok(())
 }
 
 /// results.json gets (or replaces) its `filtration` section; a run folder without results.json

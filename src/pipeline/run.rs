@@ -1,7 +1,7 @@
 //! `poretrap run`: the whole pipeline for a plan, writing plan.yaml, results.json,
 //! provenance.json, tables/ and vtk/ into the output folder.
 
-use super::checkpoint::{sha256_hex, CheckpointOptions};
+use super::checkpoint::{sha256_hex, CheckpointOptions, Interrupted};
 use super::flow_stage::{flow_grid, solve_flow, FlowOutcome, FlowSummary, Permeability};
 use super::flow_vti::write_flow_vti;
 use super::load::load_pore_mask;
@@ -10,6 +10,7 @@ use super::particle_stage::run_particles;
 use super::plan::{OutputPlan, Plan};
 use super::post_stage::post_outputs;
 use super::provenance::{hash_file, host_name, Provenance};
+use super::run_folder::{Claim, RunFolder};
 use crate::image::pore_space::{PerAxis, PoreAnalysis};
 use crate::image::voxel::PoreMask;
 use crate::post::vtk_polydata::{to_vtp_bytes, voxel_surface, voxel_surface_faces};
@@ -30,6 +31,9 @@ pub struct RunOptions {
     pub checkpoint_every_s: f64,
     /// Continue from `out/checkpoints/` (plan.yaml is then the one already in `out`).
     pub resume: bool,
+    /// Clear poretrap's outputs from `out` first (else a fresh run needs a new or empty
+    /// folder).
+    pub force: bool,
 }
 
 /// results.json.
@@ -77,16 +81,31 @@ pub struct Timings {
     pub total: f64,
 }
 
-/// Run `plan` and write its outputs; returns the results.
+/// Run `plan` and write its outputs into the folder it claims ([`RunFolder`]); returns the
+/// results. A failed run leaves no results.json, and status.json says why.
 pub fn run(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
+    let claim = match (options.resume, options.force) {
+        (true, _) => Claim::Resume,
+        (false, true) => Claim::Force,
+        (false, false) => Claim::New,
+    };
+    let folder = RunFolder::claim(&options.out, claim, &options.command)?;
+    let outcome = run_in(plan, options);
+    match &outcome {
+        Ok(_) => folder.finished()?,
+        Err(e) if e.chain().any(|c| c.is::<Interrupted>()) => folder.stopped(format!("{e:#}"))?,
+        Err(e) => folder.failed(e),
+    }
+    outcome
+}
+
+fn run_in(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
     let start = Instant::now();
     let started_unix_s = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_secs())
         .unwrap_or(0);
     let out = &options.out;
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("creating the output folder {}", out.display()))?;
     write_atomic(&out.join("plan.yaml"), options.plan_yaml.as_bytes())?;
     let checkpoints = CheckpointOptions {
         out: out.clone(),

@@ -72,6 +72,8 @@ pub fn run_sweep(
                     command: command.to_vec(),
                     checkpoint_every_s: 300.0,
                     resume: false,
+                    // the sweep wrote this variant's folder afresh: its run folder is the sweep's
+                    force: true,
                 };
                 // The results as written (what compare and collect read back).
                 let written = folder.join("run/results.json");

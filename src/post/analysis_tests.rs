@@ -21,6 +21,7 @@ fn sample() -> SampleInfo {
         pore_volume_time_s: 12.0,
         planned_pore_volumes: 50.0,
         clean_permeability_m2: 1e-12,
+        plan_sha256: None,
     }
 }
 

@@ -267,6 +267,7 @@ mod tests {
                 pore_volume_time_s: 0.5,
                 planned_pore_volumes: 1.0,
                 clean_permeability_m2: 1.0,
+                plan_sha256: None,
             },
             events,
             intervals: Vec::new(),

@@ -223,6 +223,7 @@ fn sample() -> SampleInfo {
         pore_volume_time_s: 1.0,
         planned_pore_volumes: 3.0,
         clean_permeability_m2: 1e-12,
+        plan_sha256: None,
     }
 }
 

@@ -30,6 +30,10 @@ pub struct SampleInfo {
     pub planned_pore_volumes: f64,
     /// Clean-bed permeability k0 along the axis, m².
     pub clean_permeability_m2: f64,
+    /// SHA-256 (hex) of the plan.yaml of the run that wrote the records, so that `post`
+    /// refuses records beside another run's plan. Absent in folders of older runs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plan_sha256: Option<String>,
 }
 
 impl SampleInfo {
@@ -81,6 +85,7 @@ mod tests {
             pore_volume_time_s: 0.1136,
             planned_pore_volumes: 1.0,
             clean_permeability_m2: 6.3e-12,
+            plan_sha256: None,
         };
         let text = serde_json::to_string(&info).unwrap();
         assert_eq!(

@@ -189,6 +189,7 @@ mod tests {
             pore_volume_time_s: 2.5,
             planned_pore_volumes: 4.0,
             clean_permeability_m2: 1e-12,
+            plan_sha256: None,
         }
     }
 

@@ -206,7 +206,14 @@ pub fn parse_quantity(text: &str, kind: Kind) -> Result<f64, UnitError> {
             found: describe_dimension(dim),
         });
     }
-    Ok(value * factor)
+    let si = value * factor;
+    if !si.is_finite() {
+        return Err(malformed(format!(
+            "it overflows in {} ({value:e} x {factor:e})",
+            kind.si_unit()
+        )));
+    }
+    Ok(si)
 }
 
 /// Split "5.345 um" into ("5.345", " um"); also "5.345um".

@@ -32,6 +32,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             args.manifest.display()
         );
     }
+    if let Err(m) = poretrap::pipeline::scene_bounds::check_scene(plan, &mask.mask) {
+        bail!("{}: {m}", args.manifest.display());
+    }
     let axis = plan.flow.axes[0];
     let report = poretrap::pipeline::inspect::inspect(
         &mask.mask,

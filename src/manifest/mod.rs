@@ -4,6 +4,7 @@
 //! [`Manifest`] keeps what the user wrote with every default filled (written back as
 //! `plan.yaml`), and [`validate`] turns it into the pipeline's [`Plan`].
 
+pub mod bounds;
 pub mod error;
 pub mod overrides;
 pub mod parse;

@@ -1,5 +1,6 @@
 //! From a parsed [`Manifest`] to a checked [`Plan`]: cross-field rules, paths, SI values.
 
+use super::bounds;
 use super::error::ManifestError;
 use super::raw::*;
 use super::raw_output::{FlowFieldName, OutputSection, VtkCompressionName};
@@ -124,6 +125,7 @@ fn validate_image(image: &ImageSection, base: &Path) -> Result<ImagePlan, String
                 v.text
             ));
         }
+        bounds::VOXEL_SIZE.check(&v.text, v.si)?;
     }
     let segmentation = match (&image.pore_label, &image.threshold) {
         (Some(_), Some(_)) => return Err(
@@ -208,12 +210,14 @@ fn validate_flow(flow: &FlowSection, base: &Path) -> Result<FlowPlan, String> {
             flow.fluid.viscosity.text
         ));
     }
+    bounds::VISCOSITY.check(&flow.fluid.viscosity.text, viscosity)?;
     if flow.fluid.density.si <= 0.0 {
         return Err(format!(
             "flow.fluid.density: expected a positive density, got '{}'",
             flow.fluid.density.text
         ));
     }
+    bounds::FLUID_DENSITY.check(&flow.fluid.density.text, flow.fluid.density.si)?;
     let drive = match &flow.body_force {
         Some(g) => {
             if g.si <= 0.0 {
@@ -222,6 +226,7 @@ fn validate_flow(flow: &FlowSection, base: &Path) -> Result<FlowPlan, String> {
                     g.text
                 ));
             }
+            bounds::BODY_FORCE.check(&g.text, g.si)?;
             FlowDrive::BodyForce(g.si)
         }
         None => {
@@ -231,6 +236,7 @@ fn validate_flow(flow: &FlowSection, base: &Path) -> Result<FlowPlan, String> {
                     flow.pressure_drop.text
                 ));
             }
+            bounds::PRESSURE_DROP.check(&flow.pressure_drop.text, flow.pressure_drop.si)?;
             FlowDrive::PressureDrop(flow.pressure_drop.si)
         }
     };
@@ -251,6 +257,15 @@ fn validate_flow(flow: &FlowSection, base: &Path) -> Result<FlowPlan, String> {
     }
     if flow.refine == 0 {
         return Err("flow.refine: expected a whole number of flow cells per voxel edge (1, 2, 3, ...), got 0".into());
+    }
+    if flow.refine > bounds::MAX_REFINE {
+        return Err(format!(
+            "flow.refine: expected at most {} flow cells per voxel edge, got {} ({}³ = {:.3e} cells a voxel)",
+            bounds::MAX_REFINE,
+            flow.refine,
+            flow.refine,
+            (flow.refine as f64).powi(3)
+        ));
     }
     if flow.refine > 1 && flow.mesh == FlowMeshName::Gmsh {
         return Err(format!("flow.refine: {} splits voxels into cells of the voxel grid; flow.mesh: gmsh meshes the smoothed pore surface with its own cells; use flow.mesh: voxel, or remove flow.refine", flow.refine));

@@ -1,5 +1,6 @@
 //! Checks of the `particles` and `coupling` sections, and the DEM parameters built from them.
 
+use super::bounds;
 use super::quantity::Length;
 use super::raw_particles::{CouplingSection, ParticlesSection, SizeClass};
 use super::raw_particles::{LiggghtsWallsName, NearWallName, ParticleSolverName};
@@ -43,12 +44,14 @@ pub fn validate_particles(
             p.density.text
         ));
     }
+    bounds::PARTICLE_DENSITY.check(&p.density.text, p.density.si)?;
     if p.youngs_modulus.si <= 0.0 {
         return Err(format!(
             "particles.youngs_modulus: expected a positive modulus, got '{}'",
             p.youngs_modulus.text
         ));
     }
+    bounds::YOUNGS_MODULUS.check(&p.youngs_modulus.text, p.youngs_modulus.si)?;
     if !(p.poisson > 0.0 && p.poisson < 0.5) {
         return Err(format!(
             "particles.poisson: expected a Poisson ratio between 0 and 0.5, got {}",
@@ -89,12 +92,14 @@ pub fn validate_particles(
             c.darcy_velocity.text
         ));
     }
+    bounds::DARCY_VELOCITY.check(&c.darcy_velocity.text, c.darcy_velocity.si)?;
     if c.pore_volumes.is_nan() || c.pore_volumes <= 0.0 {
         return Err(format!(
             "coupling.pore_volumes: expected a positive number, got {}",
             c.pore_volumes
         ));
     }
+    bounds::PORE_VOLUMES.check("", c.pore_volumes)?;
     if !(c.flow_update > 0.0 && c.flow_update < 1.0) {
         return Err(format!(
             "coupling.flow_update: expected a fraction of the pore volume between 0 and 1, got {}",
@@ -108,6 +113,7 @@ pub fn validate_particles(
                 t.text
             ));
         }
+        bounds::INTERVAL.check(&t.text, t.si)?;
     }
     if flow.axes.len() != 1 {
         return Err(
@@ -165,6 +171,7 @@ fn one_size(d: &Length, sigma_ln: Option<f64>) -> Result<SizeDistribution, Strin
             d.text
         ));
     }
+    bounds::PARTICLE_DIAMETER.check(&d.text, d.si)?;
     match sigma_ln {
         None => Ok(SizeDistribution::Constant(d.si)),
         Some(s) if s > 0.0 && s < 2.0 => Ok(SizeDistribution::LogNormal {
@@ -192,6 +199,11 @@ fn size_table(classes: &[SizeClass]) -> Result<SizeDistribution, String> {
                 c.diameter.text
             ));
         }
+        bounds::PARTICLE_DIAMETER.check_as(
+            &format!("particles.size_classes[{i}].diameter"),
+            &c.diameter.text,
+            c.diameter.si,
+        )?;
         if !(c.number_fraction > 0.0 && c.number_fraction <= 1.0) {
             return Err(format!(
                 "particles.size_classes[{i}].number_fraction: expected a fraction in (0, 1], got {}",

@@ -19,6 +19,7 @@ pub mod resolution;
 pub mod run;
 pub mod run_checks;
 pub mod run_folder;
+pub mod scene_bounds;
 pub mod scene_plan;
 pub mod sweep;
 

@@ -126,6 +126,8 @@ fn run_in(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
     }
     let mask = loaded.mask;
     let segmentation_threshold = loaded.threshold;
+    super::scene_bounds::check_scene(plan, &mask)
+        .map_err(|m| anyhow::anyhow!("{}: {m}", plan.source.display()))?;
 
     let mut flows: Vec<(Permeability, FlowSummary)> = Vec::new();
     let mut work = None;

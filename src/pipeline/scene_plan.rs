@@ -106,6 +106,8 @@ fn throat_resolution(plan: &Plan, summary: &PoreSpaceSummary) -> Vec<ThroatResol
 /// particles the physics choices.
 pub fn scene_plan(plan: &Plan) -> Result<ScenePlan> {
     let loaded = super::load::load_pore_mask(&plan.image)?;
+    super::scene_bounds::check_scene(plan, &loaded.mask)
+        .map_err(|m| anyhow::anyhow!("{}: {m}", plan.source.display()))?;
     let axis = plan.flow.axes[0];
     let space = PoreSpace::analyse(&loaded.mask, axis)
         .with_context(|| format!("{}: flow.axis", plan.source.display()))?;

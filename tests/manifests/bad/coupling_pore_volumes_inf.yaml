@@ -1,0 +1,7 @@
+version: 1
+name: bounds
+image:
+  path: berea.tif
+  voxel_size: 5.345 um
+particles: { diameter: 10 um, concentration: 1 % }
+coupling: { pore_volumes: .inf }

@@ -60,7 +60,7 @@ pub fn check_scene(plan: &Plan, mask: &PoreMask) -> Result<(), String> {
     let porosity = mask.porosity();
     let volume = p.dem.diameter.mean_volume();
     let expected = p.concentration * porosity * area * length * p.pore_volumes / volume;
-    if !(expected >= 1.0) {
+    if expected.is_nan() || expected < 1.0 {
         return Err(format!(
             "particles: the run would inject {expected:.3e} particles (concentration {:e} x porosity {porosity:.4} x bulk volume {:.4e} m3 x {} pore volumes / particle volume {volume:.4e} m3); raise particles.concentration or coupling.pore_volumes, or take a larger sample",
             p.concentration,

@@ -153,3 +153,14 @@ fn check_refuses_scenes_that_would_inject_nothing_or_do_not_fit() {
         std::fs::remove_dir_all(d.join("o")).unwrap();
     }
 }
+
+#[test]
+fn an_error_quoting_its_cause_prints_it_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = poretrap(tmp.path(), &["check", "missing.yaml"]);
+    assert_eq!(o.status, Some(1));
+    assert_eq!(
+        o.stderr.trim(),
+        "error: missing.yaml: cannot read the manifest: No such file or directory (os error 2)"
+    );
+}

@@ -9,6 +9,15 @@ pub struct Args {
     run_dir: PathBuf,
 }
 
+/// `v` as printed with one decimal, without the "-0.0" of a value that rounds to zero.
+fn tenths(v: f64) -> f64 {
+    if v.abs() < 0.05 {
+        0.0
+    } else {
+        v
+    }
+}
+
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     // The post settings come from the run's resolved manifest, when it has one.
     let plan_yaml = args.run_dir.join("plan.yaml");
@@ -20,7 +29,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let f = poretrap::pipeline::post_stage::post_process(&args.run_dir, &settings)?;
     let show = |e: &poretrap::post::found::Found<poretrap::post::lambda::Estimate>| match e.value()
     {
-        Some(e) => format!("{:.1} 1/m (95 %: {:.1} to {:.1})", e.value, e.low, e.high),
+        Some(e) => format!(
+            "{:.1} 1/m (95 %: {:.1} to {:.1})",
+            tenths(e.value),
+            tenths(e.low),
+            tenths(e.high)
+        ),
         None => format!("none ({})", e.reason().unwrap_or("")),
     };
     println!(
@@ -39,4 +53,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     println!("lambda from the profile: {}", show(&f.lambda.profile_per_m));
     println!("report in {}", args.run_dir.join("report.md").display());
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_lambda_that_rounds_to_zero_prints_without_a_sign() {
+        assert_eq!(format!("{:.1}", super::tenths(-0.0)), "0.0");
+        assert_eq!(format!("{:.1}", super::tenths(-0.04)), "0.0");
+        assert_eq!(format!("{:.1}", super::tenths(-0.06)), "-0.1");
+        assert_eq!(format!("{:.1}", super::tenths(294.04)), "294.0");
+    }
 }

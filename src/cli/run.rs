@@ -1,7 +1,11 @@
 //! `poretrap run MANIFEST --out DIR`, and `poretrap run --resume DIR` after an interruption.
 
 use anyhow::{bail, Context};
-use poretrap::pipeline::checkpoint::{finished_without_checkpoint, request_stop, Interrupted};
+use poretrap::pipeline::checkpoint::{
+    finished_without_checkpoint, request_stop, stop_requested, Interrupted,
+};
+use poretrap::pipeline::plan::{FlowSolverKind, ParticleSolverKind, Plan};
+use poretrap::pipeline::run_folder::record_terminated;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -34,6 +38,13 @@ pub struct Args {
     /// result.
     #[arg(long = "set", value_name = "KEY=VALUE", conflicts_with = "resume")]
     set: Vec<String>,
+}
+
+/// Runs that write checkpoints (and so stop at an interval boundary on SIGTERM).
+fn checkpointable(plan: &Plan) -> bool {
+    plan.particles.as_ref().is_some_and(|p| {
+        p.solver == ParticleSolverKind::Native && plan.flow.solver == FlowSolverKind::Native
+    })
 }
 
 extern "C" fn on_sigterm(_: libc::c_int) {
@@ -84,16 +95,31 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             args.checkpoint_every
         );
     }
-    if loaded.plan.particles.is_some() {
-        // SIGTERM (a scheduler's time limit, `scancel`): checkpoint at the next coupling
-        // interval, then stop. Flow-only runs keep the default (SIGTERM ends them at once).
-        // SAFETY: the handler does one atomic store, which is async-signal-safe.
-        unsafe {
-            libc::signal(
-                libc::SIGTERM,
-                on_sigterm as extern "C" fn(libc::c_int) as libc::sighandler_t,
-            );
-        }
+    // SIGTERM (a scheduler's time limit, `scancel`): a native coupled run checkpoints at the
+    // next coupling interval, then stops (exit 75). Any other run cannot checkpoint: a watcher
+    // records the end in status.json and exits 143 at once; the external solvers started
+    // under `proc` get SIGTERM from the kernel as poretrap ends (proc::orphan).
+    // SAFETY: the handler does one atomic store, which is async-signal-safe.
+    unsafe {
+        libc::signal(
+            libc::SIGTERM,
+            on_sigterm as extern "C" fn(libc::c_int) as libc::sighandler_t,
+        );
+    }
+    if !checkpointable(&loaded.plan) {
+        let dir = out.clone();
+        let command: Vec<String> = std::env::args().collect();
+        std::thread::spawn(move || loop {
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            if stop_requested() {
+                let message = "terminated by SIGTERM; this run cannot checkpoint (only native flow + native particle runs do): start it again";
+                if let Err(e) = record_terminated(&dir, &command, message) {
+                    eprintln!("note: {e:#}");
+                }
+                eprintln!("error: {}: {message}", dir.display());
+                std::process::exit(143);
+            }
+        });
     }
     let options = poretrap::pipeline::run::RunOptions {
         out: out.clone(),

@@ -11,7 +11,7 @@ use crate::foam::results::{self, ResultsError};
 use crate::foam::tet_case::{patch_types, MeshRoute, DUAL_ARGS, GEO_FILE, GEO_KEEP_FILE, MSH_FILE};
 use crate::geom::Vec3;
 use crate::proc::probe::find_on_path;
-use crate::proc::supervise::{Cancel, LineAction, ProcessBuilder, ProcessError};
+use crate::proc::supervise::{Cancel, LineAction, ProcessBuilder, ProcessError, TAIL_LINES};
 
 /// The programs a voxel flow run needs.
 pub const PROGRAMS: &[&str] = &[
@@ -71,11 +71,15 @@ pub enum FoamError {
     },
     #[error("the outlet flow rate is {flow_rate}: no flow through {} (see log.simpleFoam)", case.display())]
     NoFlow { case: PathBuf, flow_rate: f64 },
-    #[error("reading the results of {}: {source}", case.display())]
+    /// The steps exited 0 but their results cannot be read (a solver that wrote nothing): the
+    /// tails of the solver's and post-processing's logs say why.
+    #[error("reading the results of {}: {source}; the case is kept{logs}", case.display())]
     Results {
         case: PathBuf,
         #[source]
         source: ResultsError,
+        /// "\n--- last N lines of log.X ---\n..." for each log of the case that exists.
+        logs: String,
     },
     #[error("{}: {source}", path.display())]
     Io {
@@ -365,6 +369,30 @@ pub struct FlowResult {
     pub flow_rate_history: Vec<(u64, f64, f64)>,
 }
 
+/// Logs whose tails explain results that cannot be read.
+const RESULT_LOGS: [&str; 3] = ["log.simpleFoam", "log.reconstructPar", "log.postProcess"];
+
+fn results_error(dir: &Path, source: ResultsError) -> FoamError {
+    let mut logs = String::new();
+    for name in RESULT_LOGS {
+        let Ok(text) = std::fs::read_to_string(dir.join(name)) else {
+            continue;
+        };
+        let lines: Vec<&str> = text.lines().collect();
+        let tail = &lines[lines.len().saturating_sub(TAIL_LINES)..];
+        logs += &format!("\n--- last {} lines of {name} ---", tail.len());
+        for line in tail {
+            logs += "\n";
+            logs += line;
+        }
+    }
+    FoamError::Results {
+        case: dir.to_path_buf(),
+        source,
+        logs,
+    }
+}
+
 /// Run every step of `case`. On any failure the case folder is left as it is for inspection.
 pub async fn run_case(
     foam: &Openfoam,
@@ -622,10 +650,7 @@ pub async fn run_case(
         .map_err(|e| step_err("postProcess", e))?,
     );
 
-    let res = |source| FoamError::Results {
-        case: dir.to_path_buf(),
-        source,
-    };
+    let res = |source| results_error(dir, source);
     let flow_rate = results::read_flow_rate(dir).map_err(res)?;
     if !(flow_rate.is_finite() && flow_rate > 0.0) {
         return Err(FoamError::NoFlow {
@@ -810,6 +835,30 @@ fn stop_at_write_now(control_dict: &Path) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn results_that_cannot_be_read_show_the_solver_log_tail() {
+        let tmp = tempfile::tempdir().unwrap();
+        let d = tmp.path();
+        let log: String = (1..=30).map(|i| format!("line {i}\n")).collect();
+        std::fs::write(d.join("log.simpleFoam"), log).unwrap();
+        std::fs::write(d.join("log.postProcess"), "").unwrap();
+        let e = results_error(
+            d,
+            ResultsError::Parse {
+                path: d.join("postProcessing/surfaceFieldValue.dat"),
+                message: "line 6: not `time value`".into(),
+            },
+        );
+        let tail: String = (11..=30).map(|i| format!("\nline {i}")).collect();
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "reading the results of {0}: {0}/postProcessing/surfaceFieldValue.dat: line 6: not `time value`; the case is kept\n--- last 20 lines of log.simpleFoam ---{tail}\n--- last 0 lines of log.postProcess ---",
+                d.display()
+            )
+        );
+    }
 
     #[test]
     fn check_mesh_summary() {

@@ -98,6 +98,11 @@ impl Worker {
         if let Some(lib) = library {
             cmd.env(super::api::LIBRARY_ENV, lib);
         }
+        let parent = std::process::id() as libc::pid_t;
+        // SAFETY: the closure only makes async-signal-safe calls (proc/orphan.rs).
+        unsafe {
+            cmd.pre_exec(move || crate::proc::orphan::die_with_parent(parent));
+        }
         let mut child = cmd
             .arg("liggghts-worker")
             .current_dir(dir)

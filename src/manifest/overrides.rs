@@ -16,6 +16,12 @@ pub fn apply(
     file: &Path,
 ) -> Result<Manifest, ManifestError> {
     let bad = |m: String| ManifestError::invalid(file, format!("--set {key}={value}: {m}"));
+    if key == "version" {
+        return Err(bad(format!(
+            "the manifest format version is not a setting (this poretrap reads version {}); remove the --set",
+            super::raw::MANIFEST_VERSION
+        )));
+    }
     let mut root = serde_yaml::to_value(manifest).map_err(|e| bad(e.to_string()))?;
     let parts: Vec<&str> = key.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
@@ -126,6 +132,13 @@ mod tests {
                 .unwrap_err()
                 .to_string(),
             "m.yaml: --set flow.pressure_drop=2: flow.pressure_drop: expected a pressure such as '1 Pa', got '2'"
+        );
+        // plan.yaml must stay a manifest `check` reads: the format version is not a setting
+        assert_eq!(
+            apply(&manifest(), "version", "2", Path::new("m.yaml"))
+                .unwrap_err()
+                .to_string(),
+            "m.yaml: --set version=2: the manifest format version is not a setting (this poretrap reads version 1); remove the --set"
         );
         let e = apply(&manifest(), "flow.axes", "x", Path::new("m.yaml"))
             .unwrap_err()

@@ -21,7 +21,8 @@ pub fn request_stop() {
     STOP.store(true, Ordering::SeqCst);
 }
 
-fn stop_requested() -> bool {
+/// A stop was requested (SIGTERM).
+pub fn stop_requested() -> bool {
     STOP.load(Ordering::SeqCst)
 }
 

@@ -47,7 +47,8 @@ pub enum Claim {
 /// status.json.
 #[derive(Debug, Serialize)]
 struct Status<'a> {
-    /// running, finished, failed or stopped (on request, resumable).
+    /// running, finished, failed, stopped (on request after a checkpoint: resumable) or
+    /// terminated (by a signal, where no checkpoint can be written).
     state: &'a str,
     pid: u32,
     command: &'a [String],
@@ -146,6 +147,23 @@ impl RunFolder {
             eprintln!("note: could not record the failure in {STATUS_FILE}: {e:#}");
         }
     }
+}
+
+/// status.json of a run that a signal ends where it cannot checkpoint (a flow-only run, an
+/// external solver's coupled run): state "terminated", written by the signal watcher just
+/// before the process exits, while the run itself holds the lock.
+pub fn record_terminated(dir: &Path, command: &[String], message: &str) -> Result<()> {
+    write_json(
+        &dir.join(STATUS_FILE),
+        &Status {
+            state: "terminated",
+            pid: std::process::id(),
+            command,
+            started_unix_s: 0,
+            updated_unix_s: unix_now(),
+            message: Some(message.to_string()),
+        },
+    )
 }
 
 /// flock(LOCK_EX | LOCK_NB) on the folder's lock file, naming the holder when it is taken.

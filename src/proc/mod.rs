@@ -1,5 +1,6 @@
 //! External programs: finding them on PATH, probing their versions, and (for the solver runs)
 //! supervising them.
 
+pub mod orphan;
 pub mod probe;
 pub mod supervise;

@@ -270,6 +270,11 @@ impl ProcessBuilder {
         for (k, v) in &self.env {
             cmd.env(k, v);
         }
+        let parent = std::process::id() as libc::pid_t;
+        // SAFETY: the closure only makes async-signal-safe calls (orphan.rs).
+        unsafe {
+            cmd.pre_exec(move || super::orphan::die_with_parent(parent));
+        }
         let mut child = match cmd.spawn() {
             Ok(c) => c,
             Err(e) => return Err(self.error(Failure::Spawn(e), tail)),

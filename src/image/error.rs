@@ -41,6 +41,30 @@ pub enum ImageErrorKind {
         dims: [usize; 3],
         sample: &'static str,
     },
+    /// A compressed stream holds more than the dims need (it is read no further than one byte
+    /// past them, so that a small file cannot inflate without bound).
+    #[error("the {compression} stream holds more than the {need} bytes{after} that dims {dims:?} of {sample} need (the dims, sample type or header size do not match the file)", after = after_header(*.header_bytes))]
+    StreamTooLong {
+        compression: &'static str,
+        need: u64,
+        header_bytes: usize,
+        dims: [usize; 3],
+        sample: &'static str,
+    },
+    /// The dims multiply to more bytes than an address can count.
+    #[error("dims {dims:?} of {sample} overflow: their product is more than {max} bytes, the most this machine can address (the dims are wrong)", max = usize::MAX)]
+    DimsOverflow {
+        dims: [usize; 3],
+        sample: &'static str,
+    },
+    /// The path is a device, FIFO, socket or folder: it has no length, or may never end.
+    #[error("not a regular file ({kind}): images are read only from regular files, whose size is checked against their header{role}", role = if *.data_file { " (this is the data file named by ElementDataFile in the header)" } else { "" })]
+    NotRegularFile {
+        /// "a character device", "a FIFO", "a folder", ...
+        kind: &'static str,
+        /// The file is the data file named by a MetaImage header.
+        data_file: bool,
+    },
     /// A gzip (or zlib) stream ended early.
     #[error("truncated {0} stream")]
     TruncatedStream(&'static str),

@@ -14,7 +14,6 @@
 //! The writer writes `NAME.mhd` + `NAME.raw` beside it (little endian, uncompressed), or a single
 //! `.mha`, each through a temporary file renamed into place (the `.raw` first).
 
-use std::fs::File;
 use std::io::{BufRead, BufReader, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
@@ -22,11 +21,12 @@ use flate2::read::ZlibDecoder;
 
 use super::error::{ImageError, ImageErrorKind, Result};
 use super::raw::{
-    decode_samples, persist, read_payload, write_raw_to_writer, write_temp_beside, ByteOrder,
-    PayloadSpec, SampleType,
+    decode_samples, payload_bytes, persist, read_payload, write_raw_to_writer, write_temp_beside,
+    ByteOrder, PayloadSpec, SampleType,
 };
+use super::source::{open_regular, Role};
 use super::voxel::{Samples, VoxelImage};
-use crate::geom::{volume, Dims};
+use crate::geom::Dims;
 
 /// The MetaImage element types poretrap reads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -353,11 +353,12 @@ fn read_header_text<R: BufRead>(reader: &mut R, name: &str) -> Result<(String, u
 }
 
 /// Reads a `.mhd` or `.mha` image. The voxel size is `voxel_size` (m) when given, else the
-/// file's `ElementSpacing` converted from mm.
+/// file's `ElementSpacing` converted from mm. The header and the data file must be regular
+/// files; the data size is checked against the header before the data are read.
 pub fn read_mhd(path: &Path, voxel_size: Option<f64>) -> Result<VoxelImage> {
     let name = path.display().to_string();
-    let file = File::open(path).map_err(|e| ImageError::io(&name, "cannot open", e))?;
-    let mut reader = BufReader::with_capacity(1 << 16, file);
+    let source = open_regular(path, &name, Role::Image)?;
+    let mut reader = BufReader::with_capacity(1 << 16, source.file);
     let (text, header_len) = read_header_text(&mut reader, &name)?;
     let header = parse_mhd_header(&text, &name)?;
     let voxel = match voxel_size {
@@ -365,33 +366,21 @@ pub fn read_mhd(path: &Path, voxel_size: Option<f64>) -> Result<VoxelImage> {
         None => voxel_size_m(&header, &name)?,
     };
     let samples = match &header.data_file {
-        MhdDataFile::Local => {
-            let total = reader
-                .get_ref()
-                .metadata()
-                .map_err(|e| ImageError::io(&name, "cannot read", e))?
-                .len();
-            read_data(reader, &name, &header, total.saturating_sub(header_len))?
-        }
+        MhdDataFile::Local => read_data(
+            reader,
+            &name,
+            &header,
+            source.len.saturating_sub(header_len),
+        )?,
         MhdDataFile::File(f) => {
             let data_path = data_file_path(path, f);
             let data_name = data_path.display().to_string();
-            let file = File::open(&data_path).map_err(|e| {
-                ImageError::io(
-                    &data_name,
-                    "cannot open (the data file named by ElementDataFile in the header)",
-                    e,
-                )
-            })?;
-            let len = file
-                .metadata()
-                .map_err(|e| ImageError::io(&data_name, "cannot read", e))?
-                .len();
+            let data = open_regular(&data_path, &data_name, Role::MhdDataFile)?;
             read_data(
-                BufReader::with_capacity(1 << 16, file),
+                BufReader::with_capacity(1 << 16, data.file),
                 &data_name,
                 &header,
-                len,
+                data.len,
             )?
         }
     };
@@ -410,34 +399,45 @@ fn data_file_path(header_path: &Path, file: &str) -> PathBuf {
     }
 }
 
-/// Reads the data of `header` from `reader`, which holds `available` bytes.
+/// Reads the data of `header` from `reader`, which holds `available` bytes from its position
+/// to its end: uncompressed data are size-checked before they are read, zlib data are inflated
+/// no further than one byte past what the dims need.
 fn read_data<R: Read + Seek>(
     mut reader: R,
     name: &str,
     header: &MhdHeader,
     available: u64,
 ) -> Result<Samples> {
-    let need = volume(header.dims)
-        .checked_mul(header.element.bytes())
-        .ok_or_else(|| {
-            ImageError::invalid(name, format!("DimSize {:?} is too large", header.dims))
-        })?;
+    let sample = sample_name(header.element);
+    let need = payload_bytes(name, header.dims, sample, header.element.bytes())?;
     let skip = match header.header_size {
         MhdHeaderSize::Bytes(n) => n,
-        MhdHeaderSize::AtEnd => available.saturating_sub(need as u64) as usize,
+        // the data are the last `need` bytes; a shorter file fails the size check below
+        MhdHeaderSize::AtEnd => usize::try_from(available.saturating_sub(need as u64))
+            .map_err(|_| ImageError::invalid(name, "the file is too large to address"))?,
     };
     let mut spec = PayloadSpec {
         dims: header.dims,
-        sample: sample_name(header.element),
+        sample,
         header_bytes: skip,
         compression: None,
+        source_len: Some(available),
     };
     let bytes = if header.compressed {
+        if skip as u64 > available {
+            return Err(ImageError::invalid(
+                name,
+                format!(
+                    "file holds {available} bytes, less than its {skip}-byte header (HeaderSize)"
+                ),
+            ));
+        }
         reader
             .seek(SeekFrom::Current(skip as i64))
             .map_err(|e| ImageError::io(name, "cannot read", e))?;
         spec.header_bytes = 0;
         spec.compression = Some("zlib");
+        spec.source_len = None;
         read_payload(ZlibDecoder::new(reader), name, need, &spec)?
     } else {
         read_payload(reader, name, need, &spec)?

@@ -14,6 +14,7 @@ pub mod read;
 pub mod resample;
 pub mod segment;
 pub mod smooth;
+pub(crate) mod source;
 pub mod surface_percolation;
 pub mod synthetic;
 pub mod synthetic_hard;

@@ -3,7 +3,9 @@
 //! A raw file holds `dims[0] * dims[1] * dims[2]` samples, x fastest, then y, then z, after
 //! `header_bytes` bytes that are skipped. Gzip is detected by the magic bytes `1f 8b`; a name
 //! ending in `.gz` must hold gzip data. The header is counted in the decompressed stream.
-//! The size check is exact: fewer bytes than the dims need, or more, are both errors.
+//! The size check is exact: fewer bytes than the dims need, or more, are both errors. A file is
+//! checked against the dims before it is read (and must be a regular file); a gzip stream is
+//! inflated no further than one byte past what the dims need.
 
 use std::fs::File;
 use std::io::{self, BufRead, BufReader, BufWriter, Read, Write};
@@ -12,8 +14,9 @@ use std::path::Path;
 use flate2::read::MultiGzDecoder;
 
 use super::error::{ImageError, ImageErrorKind, Result};
+use super::source::{open_regular, Role};
 use super::voxel::Samples;
-use crate::geom::{volume, Dims};
+use crate::geom::Dims;
 
 /// Type of one stored sample.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -74,51 +77,76 @@ pub struct RawLayout {
 }
 
 /// Reads raw samples from `reader` (gzip-compressed or not); `name` names the source in errors.
+///
+/// The reader's length is not known, so memory grows with the bytes that arrive and never past
+/// what the dims need; a compressed stream is inflated no further than one byte past them.
+/// An uncompressed stream is read to its end to count surplus bytes (without storing them).
 pub fn read_raw_from_reader<R: Read>(reader: R, name: &str, layout: &RawLayout) -> Result<Samples> {
+    read_raw_source(reader, name, layout, None)
+}
+
+/// Reads a raw file (gzip when it is gzip data, see the module doc). The path must be a regular
+/// file; an uncompressed file's length is checked against the dims before anything is read.
+pub fn read_raw(path: &Path, layout: &RawLayout) -> Result<Samples> {
+    let name = path.display().to_string();
+    let source = open_regular(path, &name, Role::Image)?;
+    read_raw_source(source.file, &name, layout, Some(source.len))
+}
+
+/// [`read_raw_from_reader`], with the source's length in bytes when it is known.
+fn read_raw_source<R: Read>(
+    reader: R,
+    name: &str,
+    layout: &RawLayout,
+    len: Option<u64>,
+) -> Result<Samples> {
+    let need = payload_bytes(
+        name,
+        layout.dims,
+        layout.sample.name(),
+        layout.sample.bytes(),
+    )?;
     let mut reader = BufReader::with_capacity(1 << 16, reader);
     let head = reader
         .fill_buf()
         .map_err(|e| ImageError::io(name, "cannot read", e))?;
     let is_gzip = head.len() >= 2 && head[0] == 0x1f && head[1] == 0x8b;
-    if is_gzip {
-        let gz = BufReader::with_capacity(1 << 16, MultiGzDecoder::new(reader));
-        read_samples(gz, name, layout, Some("gzip"))
-    } else if name.to_ascii_lowercase().ends_with(".gz") {
-        Err(ImageError::invalid(
-            name,
-            "the name ends in .gz but the file does not start with the gzip magic bytes 1f 8b",
-        ))
-    } else {
-        read_samples(reader, name, layout, None)
-    }
-}
-
-/// Reads a raw file (gzip when it is gzip data, see the module doc).
-pub fn read_raw(path: &Path, layout: &RawLayout) -> Result<Samples> {
-    let name = path.display().to_string();
-    let file = File::open(path).map_err(|e| ImageError::io(&name, "cannot open", e))?;
-    read_raw_from_reader(file, &name, layout)
-}
-
-fn read_samples<R: Read>(
-    reader: R,
-    name: &str,
-    layout: &RawLayout,
-    compression: Option<&'static str>,
-) -> Result<Samples> {
-    let need = volume(layout.dims)
-        .checked_mul(layout.sample.bytes())
-        .ok_or_else(|| {
-            ImageError::invalid(name, format!("dims {:?} are too large", layout.dims))
-        })?;
-    let what = PayloadSpec {
+    let mut what = PayloadSpec {
         dims: layout.dims,
         sample: layout.sample.name(),
         header_bytes: layout.header_bytes,
-        compression,
+        compression: None,
+        source_len: len,
     };
-    let bytes = read_payload(reader, name, need, &what)?;
+    let bytes = if is_gzip {
+        what.compression = Some("gzip");
+        what.source_len = None;
+        let gz = BufReader::with_capacity(1 << 16, MultiGzDecoder::new(reader));
+        read_payload(gz, name, need, &what)?
+    } else if name.to_ascii_lowercase().ends_with(".gz") {
+        return Err(ImageError::invalid(
+            name,
+            "the name ends in .gz but the file does not start with the gzip magic bytes 1f 8b",
+        ));
+    } else {
+        read_payload(reader, name, need, &what)?
+    };
     Ok(decode_samples(bytes, layout.sample, layout.byte_order))
+}
+
+/// Bytes taken by `dims` samples of `sample_bytes` bytes each, or an error when the product
+/// overflows (`sample` names the type in it).
+pub(crate) fn payload_bytes(
+    name: &str,
+    dims: Dims,
+    sample: &'static str,
+    sample_bytes: usize,
+) -> Result<usize> {
+    dims[0]
+        .checked_mul(dims[1])
+        .and_then(|n| n.checked_mul(dims[2]))
+        .and_then(|n| n.checked_mul(sample_bytes))
+        .ok_or_else(|| ImageError::new(name, ImageErrorKind::DimsOverflow { dims, sample }))
 }
 
 /// What a payload is, for the size-check errors.
@@ -128,9 +156,16 @@ pub(crate) struct PayloadSpec {
     pub header_bytes: usize,
     /// "gzip" or "zlib" when the stream is compressed.
     pub compression: Option<&'static str>,
+    /// Bytes in the source, header included, when known (an uncompressed regular file): then
+    /// the size is checked before anything is allocated or read.
+    pub source_len: Option<u64>,
 }
 
 /// Skips `spec.header_bytes`, reads exactly `need` bytes and checks that nothing follows.
+///
+/// With `spec.source_len` known the sizes are compared first and exactly `need` bytes are
+/// allocated; otherwise the buffer grows with the data read, up to `need`, so that a header's
+/// claim costs no memory until the data are there.
 pub(crate) fn read_payload<R: Read>(
     mut reader: R,
     name: &str,
@@ -138,11 +173,7 @@ pub(crate) fn read_payload<R: Read>(
     spec: &PayloadSpec,
 ) -> Result<Vec<u8>> {
     let map_err = |e: io::Error| stream_error(name, spec.compression, e);
-    let skipped = io::copy(
-        &mut reader.by_ref().take(spec.header_bytes as u64),
-        &mut io::sink(),
-    )
-    .map_err(map_err)?;
+    let header = spec.header_bytes as u64;
     let too_short = |got: u64| {
         ImageError::new(
             name,
@@ -155,42 +186,113 @@ pub(crate) fn read_payload<R: Read>(
             },
         )
     };
-    if skipped < spec.header_bytes as u64 {
-        return Err(ImageError::invalid(
-            name,
-            format!(
-                "file holds {skipped} bytes, less than its {}-byte header",
-                spec.header_bytes
-            ),
-        ));
-    }
-    let mut buf = Vec::new();
-    buf.try_reserve_exact(need).map_err(|_| {
-        ImageError::invalid(
-            name,
-            format!(
-                "cannot allocate {need} bytes for dims {:?} of {}",
-                spec.dims, spec.sample
-            ),
-        )
-    })?;
-    buf.resize(need, 0);
-    let got = read_full(&mut reader, &mut buf).map_err(map_err)?;
-    if got < need {
-        return Err(too_short(got as u64));
-    }
-    let extra = io::copy(&mut reader, &mut io::sink()).map_err(map_err)?;
-    if extra > 0 {
-        return Err(ImageError::new(
+    let too_long = |got: u64| {
+        ImageError::new(
             name,
             ImageErrorKind::TooLong {
-                got: (need as u64) + extra,
+                got,
                 need: need as u64,
                 header_bytes: spec.header_bytes,
                 dims: spec.dims,
                 sample: spec.sample,
             },
-        ));
+        )
+    };
+    let short_header = |got: u64| {
+        ImageError::invalid(
+            name,
+            format!(
+                "file holds {got} bytes, less than its {}-byte header",
+                spec.header_bytes
+            ),
+        )
+    };
+    if let Some(len) = spec.source_len {
+        if len < header {
+            return Err(short_header(len));
+        }
+        match (len - header).cmp(&(need as u64)) {
+            std::cmp::Ordering::Less => return Err(too_short(len - header)),
+            std::cmp::Ordering::Greater => return Err(too_long(len - header)),
+            std::cmp::Ordering::Equal => {}
+        }
+    }
+    let skipped = io::copy(&mut reader.by_ref().take(header), &mut io::sink()).map_err(map_err)?;
+    if skipped < header {
+        return Err(short_header(skipped));
+    }
+    // the whole payload at once when the file is known to hold it, else 1 MiB to start with
+    let first = match spec.source_len {
+        Some(_) => need,
+        None => need.min(1 << 20),
+    };
+    let no_memory = |n: usize| {
+        ImageError::invalid(
+            name,
+            format!(
+                "cannot allocate {n} bytes for dims {:?} of {}",
+                spec.dims, spec.sample
+            ),
+        )
+    };
+    let buf = read_growing(&mut reader, need, first, no_memory, map_err)?;
+    if buf.len() < need {
+        return Err(too_short(buf.len() as u64));
+    }
+    match spec.compression {
+        // a compressed stream is inflated no further than one byte past the payload
+        Some(c) => {
+            let mut one = [0u8; 1];
+            if read_full(&mut reader, &mut one).map_err(map_err)? > 0 {
+                return Err(ImageError::new(
+                    name,
+                    ImageErrorKind::StreamTooLong {
+                        compression: c,
+                        need: need as u64,
+                        header_bytes: spec.header_bytes,
+                        dims: spec.dims,
+                        sample: spec.sample,
+                    },
+                ));
+            }
+        }
+        None => {
+            let extra = io::copy(&mut reader, &mut io::sink()).map_err(map_err)?;
+            if extra > 0 {
+                return Err(too_long(need as u64 + extra));
+            }
+        }
+    }
+    Ok(buf)
+}
+
+/// Reads up to `need` bytes into a buffer that starts with room for `first` and grows (at most
+/// doubling, never past `need`) only as data arrive; `no_memory` makes the error for an
+/// allocation of n bytes that failed.
+pub(crate) fn read_growing<R: Read>(
+    reader: &mut R,
+    need: usize,
+    first: usize,
+    no_memory: impl Fn(usize) -> ImageError,
+    map_err: impl Fn(io::Error) -> ImageError,
+) -> Result<Vec<u8>> {
+    let mut buf: Vec<u8> = Vec::new();
+    let first = first.min(need);
+    buf.try_reserve_exact(first).map_err(|_| no_memory(first))?;
+    while buf.len() < need {
+        if buf.len() == buf.capacity() {
+            let add = buf.capacity().max(1 << 16).min(need - buf.len());
+            buf.try_reserve_exact(add)
+                .map_err(|_| no_memory(buf.len() + add))?;
+        }
+        let start = buf.len();
+        let end = buf.capacity().min(need);
+        buf.resize(end, 0);
+        let n = read_full(reader, &mut buf[start..end]).map_err(&map_err)?;
+        buf.truncate(start + n);
+        if n < end - start {
+            break;
+        }
     }
     Ok(buf)
 }

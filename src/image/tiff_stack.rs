@@ -8,9 +8,13 @@
 //! (`unit=micron` / `um` / `mm` / `nm` / `cm` / `m`) with `XResolution` (pixels per unit), and
 //! is `None` otherwise. The writer writes uncompressed pages with such an ImageJ description when
 //! the voxel size is known.
+//!
+//! Before a page is allocated its size is checked against the bytes its strips hold (all of
+//! them when uncompressed, at least a 4096th when compressed) and the pages so far against 4096
+//! times the file; a zip member's declared size is checked before it is inflated (see
+//! [`read_zip_image_from_reader`]).
 
-use std::fs::File;
-use std::io::{BufReader, Cursor, Read, Seek, Write};
+use std::io::{self, BufReader, Cursor, Read, Seek, SeekFrom, Write};
 use std::path::Path;
 
 use tiff::decoder::{ifd::Value, ChunkType, Decoder, DecodingBuffer};
@@ -18,7 +22,8 @@ use tiff::tags::Tag;
 use tiff::ColorType;
 
 use super::error::{ImageError, ImageErrorKind, Result};
-use super::raw::{persist, write_temp_beside, SampleType};
+use super::raw::{persist, read_growing, write_temp_beside, SampleType};
+use super::source::{open_regular, Role};
 use super::voxel::{Samples, VoxelImage};
 
 /// Reads a TIFF stack from any seekable reader; `name` names the source in errors.
@@ -26,6 +31,11 @@ pub fn read_tiff_stack_from_reader<R: Read + Seek>(reader: R, name: &str) -> Res
     let terr = |page: usize, e: tiff::TiffError| {
         ImageError::invalid(name, format!("cannot decode TIFF page {page}: {e}"))
     };
+    let mut reader = reader;
+    let file_len = reader
+        .seek(SeekFrom::End(0))
+        .and_then(|n| reader.rewind().map(|_| n))
+        .map_err(|e| ImageError::io(name, "cannot read", e))?;
     let mut dec = Decoder::new(reader)
         .map_err(|e| ImageError::invalid(name, format!("not a readable TIFF file: {e}")))?;
     let (w, h) = dec.dimensions().map_err(|e| terr(0, e))?;
@@ -42,8 +52,11 @@ pub fn read_tiff_stack_from_reader<R: Read + Seek>(reader: R, name: &str) -> Res
     let page_len = w
         .checked_mul(h)
         .ok_or_else(|| ImageError::invalid(name, "page size overflows"))?;
-    // a hint only: when it cannot be had, the vector grows page by page
-    let reserve = page_len.saturating_mul(hint);
+    // a hint only: when it cannot be had, the vector grows page by page; never more than the
+    // file could decode to
+    let most = usize::try_from(file_len.saturating_mul(TIFF_MAX_EXPANSION)).unwrap_or(usize::MAX);
+    let reserve = page_len.saturating_mul(hint).min(most / sample.bytes());
+    let mut decoded = 0u64;
     let mut out = match sample {
         SampleType::U8 => Samples::U8(try_vec(reserve)),
         SampleType::U16 => Samples::U16(try_vec(reserve)),
@@ -83,6 +96,7 @@ pub fn read_tiff_stack_from_reader<R: Read + Seek>(reader: R, name: &str) -> Res
                 ));
             }
         }
+        decoded = check_page_size(&mut dec, name, page, [w, h], sample, file_len, decoded)?;
         let white_is_zero = matches!(
             dec.find_tag_unsigned::<u16>(Tag::PhotometricInterpretation),
             Ok(Some(0))
@@ -126,6 +140,73 @@ pub fn read_tiff_stack_from_reader<R: Read + Seek>(reader: R, name: &str) -> Res
     Ok(VoxelImage::new([w, h, page], voxel_size, out))
 }
 
+/// The most a TIFF compression expands its data, output bytes per stored byte: deflate 1032
+/// (RFC 1951), PackBits 64 (a 2-byte run code gives 128 bytes), LZW with 12-bit codes under
+/// 4096 (one code stands for a string of at most 4096 bytes); 4096 bounds them all.
+const TIFF_MAX_EXPANSION: u64 = 4096;
+
+/// Checks, before page `page` is allocated, that its strips (or tiles) hold enough bytes for
+/// its size: as many as the page when uncompressed, a 4096th of it when compressed, and that
+/// the pages so far (`decoded` bytes before this one) do not decode to more than 4096 times the
+/// file. Returns the bytes decoded with this page.
+fn check_page_size<R: Read + Seek>(
+    dec: &mut Decoder<R>,
+    name: &str,
+    page: usize,
+    [w, h]: [usize; 2],
+    sample: SampleType,
+    file_len: u64,
+    decoded: u64,
+) -> Result<u64> {
+    let page_bytes = (w as u64)
+        .saturating_mul(h as u64)
+        .saturating_mul(sample.bytes() as u64);
+    let compression = dec
+        .find_tag_unsigned::<u16>(Tag::Compression)
+        .ok()
+        .flatten()
+        .unwrap_or(1);
+    let (counts, chunks) = match dec.get_chunk_type() {
+        ChunkType::Strip => (Tag::StripByteCounts, "strips"),
+        ChunkType::Tile => (Tag::TileByteCounts, "tiles"),
+    };
+    let stored = dec
+        .find_tag_unsigned_vec::<u64>(counts)
+        .ok()
+        .flatten()
+        .unwrap_or_default()
+        .iter()
+        .fold(0u64, |a, &c| a.saturating_add(c))
+        .min(file_len);
+    let (ratio, how) = if compression == 1 {
+        (1, "uncompressed")
+    } else {
+        (TIFF_MAX_EXPANSION, "compressed")
+    };
+    if page_bytes > stored.saturating_mul(ratio) {
+        return Err(ImageError::invalid(
+            name,
+            format!(
+                "page {page} is {w} x {h} of {} ({page_bytes} bytes) but its {how} {chunks} \
+                 hold {stored} bytes (the file is truncated or its header is wrong)",
+                sample.name()
+            ),
+        ));
+    }
+    let total = decoded.saturating_add(page_bytes);
+    if total > file_len.saturating_mul(TIFF_MAX_EXPANSION) {
+        return Err(ImageError::invalid(
+            name,
+            format!(
+                "pages 0 to {page} decode to {total} bytes, more than {TIFF_MAX_EXPANSION} times \
+                 the file's {file_len} bytes: no TIFF compression expands that much (pages share \
+                 their data, or the header is wrong)"
+            ),
+        ));
+    }
+    Ok(total)
+}
+
 /// An empty vector with room for `n` elements if that much memory can be had, else none.
 fn try_vec<T>(n: usize) -> Vec<T> {
     let mut v = Vec::new();
@@ -133,11 +214,11 @@ fn try_vec<T>(n: usize) -> Vec<T> {
     v
 }
 
-/// Reads a TIFF stack file.
+/// Reads a TIFF stack file (a regular file).
 pub fn read_tiff_stack(path: &Path) -> Result<VoxelImage> {
     let name = path.display().to_string();
-    let file = File::open(path).map_err(|e| ImageError::io(&name, "cannot open", e))?;
-    read_tiff_stack_from_reader(BufReader::with_capacity(1 << 16, file), &name)
+    let source = open_regular(path, &name, Role::Image)?;
+    read_tiff_stack_from_reader(BufReader::with_capacity(1 << 16, source.file), &name)
 }
 
 /// The destination of one page in the growing sample vector.
@@ -366,12 +447,29 @@ pub fn write_tiff_stack(path: &Path, img: &VoxelImage) -> Result<()> {
     persist(tmp, path)
 }
 
+/// Largest zip member poretrap inflates, bytes (64 GiB: a 4000³ u8 stack, far past any microCT
+/// image that fits in memory with its analysis).
+pub const MAX_ZIP_MEMBER_BYTES: u64 = 1 << 36;
+
+/// The most deflate can expand: 1032 output bytes per input byte (a 258-byte match coded in two
+/// bits; RFC 1951, section 3.2.5).
+const DEFLATE_MAX_RATIO: u64 = 1032;
+
 /// Reads a `.zip` archive holding exactly one image file (a `.tif` / `.tiff` stack), which is
 /// decompressed into memory. Folders and `__MACOSX/` or dot-file entries are ignored.
-pub fn read_zip_image_from_reader<R: Read + Seek>(reader: R, name: &str) -> Result<VoxelImage> {
+///
+/// The member's declared size is checked before it is inflated: at most
+/// [`MAX_ZIP_MEMBER_BYTES`], equal to its compressed size when stored, at most 1032 times it
+/// when deflated. The inflated stream is read no further than one byte past the declared size,
+/// and memory grows with the bytes that arrive, so a lying header costs no more than the data.
+pub fn read_zip_image_from_reader<R: Read + Seek>(mut reader: R, name: &str) -> Result<VoxelImage> {
     let zerr = |e: zip::result::ZipError| {
         ImageError::invalid(name, format!("not a readable zip archive: {e}"))
     };
+    let archive_len = reader
+        .seek(SeekFrom::End(0))
+        .and_then(|n| reader.rewind().map(|_| n))
+        .map_err(|e| ImageError::io(name, "cannot read", e))?;
     let mut archive = zip::ZipArchive::new(reader).map_err(zerr)?;
     let members: Vec<String> = archive
         .file_names()
@@ -408,35 +506,112 @@ pub fn read_zip_image_from_reader<R: Read + Seek>(reader: R, name: &str) -> Resu
             "a zip archive must hold a .tif or .tiff stack",
         ));
     }
-    let mut file = archive.by_name(&member).map_err(zerr)?;
-    let mut bytes = Vec::new();
-    let size = usize::try_from(file.size()).unwrap_or(usize::MAX);
-    bytes.try_reserve_exact(size).map_err(|_| {
+    let file = archive.by_name(&member).map_err(zerr)?;
+    let declared = file.size();
+    check_member_size(
+        &member_name,
+        declared,
+        file.compressed_size(),
+        file.compression(),
+        archive_len,
+    )?;
+    // checked against MAX_ZIP_MEMBER_BYTES, which fits in memory addresses of 64-bit machines
+    let declared_usize = usize::try_from(declared).map_err(|_| {
         ImageError::invalid(
             &member_name,
-            format!("cannot allocate {size} bytes to decompress the zip member"),
+            format!("the zip member declares {declared} bytes, more than this machine can address"),
         )
     })?;
-    file.read_to_end(&mut bytes).map_err(|e| {
+    let damaged = |e: io::Error| {
         ImageError::io(
             &member_name,
             "cannot decompress (the zip member is damaged)",
             e,
         )
-    })?;
+    };
+    let no_memory = |n: usize| {
+        ImageError::invalid(
+            &member_name,
+            format!("cannot allocate {n} bytes to decompress the zip member"),
+        )
+    };
+    let mut limited = file.take(declared.saturating_add(1));
+    let bytes = read_growing(
+        &mut limited,
+        declared_usize.saturating_add(1),
+        1 << 20,
+        no_memory,
+        damaged,
+    )?;
+    if bytes.len() as u64 != declared {
+        let how = if bytes.len() as u64 > declared {
+            "more than".to_string()
+        } else {
+            format!("{} bytes, fewer than", bytes.len())
+        };
+        return Err(ImageError::invalid(
+            &member_name,
+            format!(
+                "the zip member inflates to {how} the {declared} bytes its header declares (the \
+                 archive is damaged or crafted)"
+            ),
+        ));
+    }
     read_tiff_stack_from_reader(Cursor::new(bytes), &member_name)
 }
 
-/// Reads a `.zip` archive holding one image file; see [`read_zip_image_from_reader`].
+/// Checks a zip member's declared (uncompressed) size against its compressed size, the archive
+/// and [`MAX_ZIP_MEMBER_BYTES`], before anything is inflated.
+fn check_member_size(
+    name: &str,
+    declared: u64,
+    compressed: u64,
+    method: zip::CompressionMethod,
+    archive_len: u64,
+) -> Result<()> {
+    let bad = |m: String| Err(ImageError::invalid(name, m));
+    if compressed > archive_len {
+        return bad(format!(
+            "the zip member claims {compressed} compressed bytes but the archive holds \
+             {archive_len} (the archive is damaged or crafted)"
+        ));
+    }
+    if declared > MAX_ZIP_MEMBER_BYTES {
+        return bad(format!(
+            "the zip member declares {declared} bytes, more than poretrap inflates \
+             ({MAX_ZIP_MEMBER_BYTES} bytes, 64 GiB)"
+        ));
+    }
+    match method {
+        zip::CompressionMethod::Stored if declared != compressed => bad(format!(
+            "the zip member is stored (not compressed) but declares {declared} bytes from \
+             {compressed} stored bytes (the archive is damaged or crafted)"
+        )),
+        zip::CompressionMethod::Deflated
+            if declared > compressed.saturating_mul(DEFLATE_MAX_RATIO) =>
+        {
+            bad(format!(
+                "the zip member declares {declared} bytes from {compressed} compressed bytes, \
+                 more than deflate can expand them (at most {DEFLATE_MAX_RATIO} to 1; the \
+                 archive is damaged or crafted)"
+            ))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Reads a `.zip` archive (a regular file) holding one image file; see
+/// [`read_zip_image_from_reader`].
 pub fn read_zip_image(path: &Path) -> Result<VoxelImage> {
     let name = path.display().to_string();
-    let file = File::open(path).map_err(|e| ImageError::io(&name, "cannot open", e))?;
-    read_zip_image_from_reader(BufReader::new(file), &name)
+    let source = open_regular(path, &name, Role::Image)?;
+    read_zip_image_from_reader(BufReader::new(source.file), &name)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::fs::File;
     use tiff::encoder::{colortype, TiffEncoder};
 
     fn images() -> Vec<VoxelImage> {

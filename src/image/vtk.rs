@@ -18,8 +18,9 @@ use vtkio::model::{
 
 use super::error::{ImageError, Result};
 use super::raw::{persist, write_temp_beside};
+use super::source::{open_regular, Role};
 use super::voxel::{Samples, VoxelImage};
-use crate::geom::{volume, Dims};
+use crate::geom::Dims;
 
 /// Which VTK flavour to write.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -114,18 +115,20 @@ pub fn image_from_vtk(vtk: Vtk, name: &str, voxel_size: Option<f64>) -> Result<V
         ));
     };
     let cells = points.map(|n| n.saturating_sub(1));
-    let one_comp = |a: &Attribute, n: usize| match a {
-        Attribute::DataArray(d) => d.elem.num_comp() == 1 && d.data.len() == n,
+    // a product that overflows matches no array (an array that long cannot exist)
+    let count = |d: Dims| d[0].checked_mul(d[1]).and_then(|n| n.checked_mul(d[2]));
+    let one_comp = |a: &Attribute, n: Option<usize>| match a {
+        Attribute::DataArray(d) => d.elem.num_comp() == 1 && Some(d.data.len()) == n,
         Attribute::Field { .. } => false,
     };
     let ImageDataPiece { data, .. } = *piece;
     let (dims, attr): (Dims, Attribute) =
-        if let Some(a) = data.point.into_iter().find(|a| one_comp(a, volume(points))) {
+        if let Some(a) = data.point.into_iter().find(|a| one_comp(a, count(points))) {
             (points, a)
         } else if let Some(a) = data
             .cell
             .into_iter()
-            .find(|a| !cells.contains(&0) && one_comp(a, volume(cells)))
+            .find(|a| !cells.contains(&0) && one_comp(a, count(cells)))
         {
             (cells, a)
         } else {
@@ -185,12 +188,12 @@ pub fn read_vti_from_reader<R: BufRead>(reader: R, name: &str) -> Result<VoxelIm
     image_from_vtk(vtk, name, None)
 }
 
-/// Reads a `.vti` (XML) or any other name as legacy `.vtk`; `voxel_size` (m) overrides the
-/// file's spacing.
+/// Reads a `.vti` (XML) or any other name as legacy `.vtk` from a regular file; `voxel_size`
+/// (m) overrides the file's spacing.
 pub fn read_vtk(path: &Path, voxel_size: Option<f64>) -> Result<VoxelImage> {
     let name = path.display().to_string();
-    let file = std::fs::File::open(path).map_err(|e| ImageError::io(&name, "cannot open", e))?;
-    let reader = BufReader::with_capacity(1 << 16, file);
+    let source = open_regular(path, &name, Role::Image)?;
+    let reader = BufReader::with_capacity(1 << 16, source.file);
     let vtk = if is_vti(path) {
         Vtk::parse_xml(reader)
     } else {

@@ -8,7 +8,7 @@
 //! point per voxel, origin 0); the reader takes the first one-component array of point data with
 //! one value per point, or else of cell data with one value per cell. Samples are u8, u16 or f32.
 
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{BufRead, BufReader, Read, Seek, Write};
 use std::path::Path;
 
 use vtkio::model::{
@@ -176,10 +176,69 @@ fn vtk_error(name: &str, e: vtkio::Error) -> ImageError {
     ImageError::invalid(name, format!("not a readable VTK image file: {e}"))
 }
 
-/// Reads a legacy `.vtk` file (ASCII or BINARY) from a reader.
-pub fn read_vtk_legacy_from_reader<R: Read>(reader: R, name: &str) -> Result<VoxelImage> {
-    let vtk = Vtk::parse_legacy_be(reader).map_err(|e| vtk_error(name, e))?;
+/// Reads a legacy `.vtk` file (ASCII or BINARY) from a reader (held in memory whole, as the
+/// parser needs it).
+pub fn read_vtk_legacy_from_reader<R: Read>(mut reader: R, name: &str) -> Result<VoxelImage> {
+    let mut bytes = Vec::new();
+    reader
+        .read_to_end(&mut bytes)
+        .map_err(|e| ImageError::io(name, "cannot read", e))?;
+    check_legacy_counts(&bytes[..], name, bytes.len() as u64)?;
+    let vtk = Vtk::parse_legacy_be(&bytes[..]).map_err(|e| vtk_error(name, e))?;
     image_from_vtk(vtk, name, None)
+}
+
+/// Checks the counts of a legacy VTK file against its length before the parser, which
+/// allocates what the counts say (a `POINT_DATA 51539607552` line aborted the process on a
+/// failed 206 GB allocation), sees them. Every text line whose first word is a keyword or an
+/// array name is read, up to the first line that is not text (where binary data begin): the
+/// product of its whole numbers (a count times components, as for `SCALARS v float 4` or a
+/// field array's `name 3 1000 float`) must fit in the file, 8 values per byte (bits) plus a
+/// few header values. Lines after binary data are not read.
+fn check_legacy_counts<R: BufRead>(mut reader: R, name: &str, len: u64) -> Result<()> {
+    let most = len.saturating_mul(8).saturating_add(64);
+    let mut line = Vec::new();
+    for lineno in 1.. {
+        line.clear();
+        let n = reader
+            .by_ref()
+            .take(1 << 16)
+            .read_until(b'\n', &mut line)
+            .map_err(|e| ImageError::io(name, "cannot read", e))?;
+        if n == 0 {
+            break;
+        }
+        let Ok(text) = std::str::from_utf8(&line) else {
+            break;
+        };
+        if text
+            .chars()
+            .any(|c| c.is_control() && !c.is_ascii_whitespace())
+        {
+            break;
+        }
+        let mut words = text.split_ascii_whitespace();
+        if !words
+            .next()
+            .is_some_and(|w| w.starts_with(|c: char| c.is_ascii_alphabetic()))
+        {
+            continue;
+        }
+        let product = words
+            .filter_map(|w| w.parse::<u64>().ok())
+            .fold(1u64, |a, n| a.saturating_mul(n.max(1)));
+        if product > most {
+            return Err(ImageError::invalid(
+                name,
+                format!(
+                    "line {lineno}: '{}' counts {product} values, more than the file's {len} \
+                     bytes can hold",
+                    text.trim()
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Reads an XML ImageData `.vti` file from a reader.
@@ -192,7 +251,18 @@ pub fn read_vti_from_reader<R: BufRead>(reader: R, name: &str) -> Result<VoxelIm
 /// (m) overrides the file's spacing.
 pub fn read_vtk(path: &Path, voxel_size: Option<f64>) -> Result<VoxelImage> {
     let name = path.display().to_string();
-    let source = open_regular(path, &name, Role::Image)?;
+    let mut source = open_regular(path, &name, Role::Image)?;
+    if !is_vti(path) {
+        check_legacy_counts(
+            BufReader::with_capacity(1 << 16, &mut source.file),
+            &name,
+            source.len,
+        )?;
+        source
+            .file
+            .rewind()
+            .map_err(|e| ImageError::io(&name, "cannot read", e))?;
+    }
     let reader = BufReader::with_capacity(1 << 16, source.file);
     let vtk = if is_vti(path) {
         Vtk::parse_xml(reader)
@@ -334,6 +404,29 @@ mod tests {
         assert_eq!(img.dims, [2, 1, 1]);
         assert_eq!(img.samples, Samples::U8(vec![7, 9]));
         assert_eq!(img.voxel_size, Some(0.001));
+    }
+
+    #[test]
+    fn counts_larger_than_the_file_are_refused_before_parsing() {
+        let text = "# vtk DataFile Version 3.0\nx\nBINARY\nDATASET STRUCTURED_POINTS\n\
+                    DIMENSIONS 2 2 2\nPOINT_DATA 51539607552\nSCALARS v float 1\n\
+                    LOOKUP_TABLE default\n\x00\x01";
+        let e = read_vtk_legacy_from_reader(Cursor::new(text), "big.vtk").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "big.vtk: line 6: 'POINT_DATA 51539607552' counts 51539607552 values, more than the \
+             file's 143 bytes can hold"
+        );
+        let text = text.replace(
+            "POINT_DATA 51539607552\nSCALARS v float 1",
+            "POINT_DATA 8\nSCALARS v float 99999999",
+        );
+        let e = read_vtk_legacy_from_reader(Cursor::new(text), "c.vtk").unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("c.vtk: line 7: 'SCALARS v float 99999999' counts"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -164,3 +164,49 @@ fn an_error_quoting_its_cause_prints_it_once() {
         "error: missing.yaml: cannot read the manifest: No such file or directory (os error 2)"
     );
 }
+
+/// Unmounts the tmpfs when the test ends, passed or not.
+struct Mounted(std::path::PathBuf);
+
+impl Drop for Mounted {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+    }
+}
+
+#[test]
+fn a_full_filesystem_fails_the_run_cleanly() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let fs = d.join("tiny");
+    std::fs::create_dir(&fs).unwrap();
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=2m", "tmpfs"])
+        .arg(&fs)
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !mounted {
+        println!("skipping: cannot mount a 2 MB tmpfs here (needs root)");
+        return;
+    }
+    let _guard = Mounted(fs.clone());
+    // 64³ uncompressed: the flow field (~3 MB) does not fit in 2 MB
+    let m = manifest(64, "output: { vtk_compression: none }\n")
+        .replace("axis: x }", "axis: x, resolution_probes: 0 }");
+    std::fs::write(d.join("m.yaml"), m).unwrap();
+    let o = poretrap(d, &["run", "m.yaml", "--out", "tiny/o"]);
+    assert_eq!(o.status, Some(1), "{}", o.log());
+    assert_eq!(
+        o.stderr.trim(),
+        "error: writing tiny/o/vtk/flow_x.vti: No space left on device (os error 28)"
+    );
+    let out = fs.join("o");
+    assert!(!out.join("results.json").exists());
+    assert_eq!(status(&out)["state"], "failed");
+    let left: Vec<String> = std::fs::read_dir(out.join("vtk"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(left.is_empty(), "no half-written file is left: {left:?}");
+}

@@ -68,7 +68,7 @@ fn sigterm_and_sigkill_never_leave_the_solver_running() {
     foam_manifest(d);
     for signal in [libc::SIGTERM, libc::SIGKILL] {
         let out = format!("o{signal}");
-        let mut run = Command::new(env!("CARGO_BIN_EXE_poretrap"))
+        let run = Command::new(env!("CARGO_BIN_EXE_poretrap"))
             .args(["--quiet", "run", "m.yaml", "--out", &out])
             .current_dir(d)
             .stdout(Stdio::null())

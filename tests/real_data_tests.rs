@@ -106,7 +106,8 @@ fn berea_200_crop_raw_gz() {
     let otsu = segment(&img, &Segmentation::Otsu { pore_below: true }, 5.345e-6);
     assert_eq!(otsu.pore, m.pore);
 
-    // wrong dims are reported against the decompressed size
+    // wrong dims: inflating stops one byte past what the dims need (a gzip bomb cannot
+    // allocate more than the header says), so the message says "more than"
     let bad = ReadOptions {
         dims: Some([200, 200, 199]),
         ..opts.clone()
@@ -114,7 +115,7 @@ fn berea_200_crop_raw_gz() {
     let e = read_image(&p, &bad).unwrap_err().to_string();
     assert!(
         e.ends_with(
-            "file holds 8000000 bytes but dims [200, 200, 199] of u8 need 7960000 \
+            "the gzip stream holds more than the 7960000 bytes that dims [200, 200, 199] of u8 need \
              (the dims, sample type or header size do not match the file)"
         ),
         "{e}"

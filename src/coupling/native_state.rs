@@ -409,27 +409,28 @@ mod tests {
         );
     }
 
+    /// Why `field`, saved and read back, is refused.
+    fn refusal(field: &FluidField) -> String {
+        let mut e = Enc::new();
+        encode_field(&mut e, field);
+        decode_field(&mut Dec::new(&e.bytes))
+            .unwrap_err()
+            .to_string()
+    }
+
     #[test]
     fn an_index_outside_the_grid_is_refused_by_name() {
         let mut field = duct_field();
         let last = field.cells.len() - 1;
         field.cells[last] = 200;
-        let mut e = Enc::new();
-        encode_field(&mut e, &field);
         assert_eq!(
-            decode_field(&mut Dec::new(&e.bytes))
-                .unwrap_err()
-                .to_string(),
+            refusal(&field),
             "inconsistent fluid cells: voxel 200 outside the 200-voxel grid [8, 5, 5]"
         );
         let mut field = duct_field();
         field.pressure.pop();
-        let mut e = Enc::new();
-        encode_field(&mut e, &field);
         assert_eq!(
-            decode_field(&mut Dec::new(&e.bytes))
-                .unwrap_err()
-                .to_string(),
+            refusal(&field),
             "inconsistent pressure: 71 values for 72 cells"
         );
     }

@@ -69,6 +69,12 @@ pub fn volume(dims: Dims) -> usize {
     dims[0] * dims[1] * dims[2]
 }
 
+/// Voxel count of `dims`, or `None` when the product overflows usize (dims from a file header
+/// or a checkpoint, not yet trusted).
+pub fn checked_volume(dims: Dims) -> Option<usize> {
+    dims[0].checked_mul(dims[1])?.checked_mul(dims[2])
+}
+
 /// A 3-vector of f64 (positions in m, velocities in m/s, ...).
 pub type Vec3 = [f64; 3];
 

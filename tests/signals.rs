@@ -95,6 +95,7 @@ fn sigterm_and_sigkill_never_leave_the_solver_running() {
             );
             let status = std::fs::read_to_string(d.join(&out).join("status.json")).unwrap();
             assert!(status.contains("\"state\": \"terminated\""), "{status}");
+            assert!(!status.contains("\"started_unix_s\": 0,"), "{status}");
         }
         assert!(!d.join(&out).join("results.json").exists());
     }

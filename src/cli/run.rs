@@ -5,7 +5,7 @@ use poretrap::pipeline::checkpoint::{
     finished_without_checkpoint, request_stop, stop_requested, Interrupted,
 };
 use poretrap::pipeline::plan::{FlowSolverKind, ParticleSolverKind, Plan};
-use poretrap::pipeline::run_folder::record_terminated;
+use poretrap::pipeline::run_folder::{record_terminated, unix_now};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -109,11 +109,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if !checkpointable(&loaded.plan) {
         let dir = out.clone();
         let command: Vec<String> = std::env::args().collect();
+        let started = unix_now();
         std::thread::spawn(move || loop {
             std::thread::sleep(std::time::Duration::from_millis(50));
             if stop_requested() {
                 let message = "terminated by SIGTERM; this run cannot checkpoint (only native flow + native particle runs do): start it again";
-                if let Err(e) = record_terminated(&dir, &command, message) {
+                if let Err(e) = record_terminated(&dir, &command, started, message) {
                     eprintln!("note: {e:#}");
                 }
                 eprintln!("error: {}: {message}", dir.display());

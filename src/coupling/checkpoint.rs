@@ -51,12 +51,14 @@ pub fn encode(
     Ok(e.bytes)
 }
 
-fn sha256(bytes: &[u8]) -> [u8; DIGEST_BYTES] {
+/// SHA-256 of `bytes`.
+pub fn sha256(bytes: &[u8]) -> [u8; DIGEST_BYTES] {
     use sha2::{Digest, Sha256};
     Sha256::digest(bytes).into()
 }
 
-fn hex(bytes: &[u8]) -> String {
+/// Lower-case hex of `bytes` (how digests are shown and stored in JSON).
+pub fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 

@@ -205,10 +205,7 @@ pub fn decode_field(d: &mut Dec) -> Result<FluidField, DecodeError> {
 /// one pressure per cell, outlet cells inside the grid with one velocity each.
 fn check_field(f: &FluidField) -> Result<(), DecodeError> {
     let bad = |what, detail: String| DecodeError::Inconsistent { what, detail };
-    let voxels = f
-        .dims
-        .iter()
-        .try_fold(1usize, |n, &d| n.checked_mul(d))
+    let voxels = crate::geom::checked_volume(f.dims)
         .filter(|&n| n > 0 && n <= u32::MAX as usize)
         .ok_or_else(|| {
             bad(

@@ -142,9 +142,7 @@ pub(crate) fn payload_bytes(
     sample: &'static str,
     sample_bytes: usize,
 ) -> Result<usize> {
-    dims[0]
-        .checked_mul(dims[1])
-        .and_then(|n| n.checked_mul(dims[2]))
+    crate::geom::checked_volume(dims)
         .and_then(|n| n.checked_mul(sample_bytes))
         .ok_or_else(|| ImageError::new(name, ImageErrorKind::DimsOverflow { dims, sample }))
 }

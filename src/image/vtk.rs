@@ -116,7 +116,7 @@ pub fn image_from_vtk(vtk: Vtk, name: &str, voxel_size: Option<f64>) -> Result<V
     };
     let cells = points.map(|n| n.saturating_sub(1));
     // a product that overflows matches no array (an array that long cannot exist)
-    let count = |d: Dims| d[0].checked_mul(d[1]).and_then(|n| n.checked_mul(d[2]));
+    let count = crate::geom::checked_volume;
     let one_comp = |a: &Attribute, n: Option<usize>| match a {
         Attribute::DataArray(d) => d.elem.num_comp() == 1 && Some(d.data.len()) == n,
         Attribute::Field { .. } => false,

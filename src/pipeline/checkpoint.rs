@@ -196,11 +196,7 @@ impl CheckpointOptions {
 
 /// SHA-256 (hex) of bytes.
 pub fn sha256_hex(bytes: &[u8]) -> String {
-    use sha2::{Digest, Sha256};
-    Sha256::digest(bytes)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
+    checkpoint::hex(&checkpoint::sha256(bytes))
 }
 
 /// True when `out` holds a finished run (results.json) and nothing to resume.

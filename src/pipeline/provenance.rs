@@ -49,7 +49,7 @@ pub fn hash_file(path: &Path) -> Result<InputFile> {
     Ok(InputFile {
         path: path.to_path_buf(),
         bytes,
-        sha256: digest.iter().map(|b| format!("{b:02x}")).collect(),
+        sha256: crate::coupling::checkpoint::hex(&digest),
     })
 }
 

@@ -67,7 +67,8 @@ pub struct RunFolder {
     _lock: File,
 }
 
-fn unix_now() -> u64 {
+/// Seconds since the Unix epoch (0 if the clock is before it).
+pub fn unix_now() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_secs())
@@ -152,14 +153,19 @@ impl RunFolder {
 /// status.json of a run that a signal ends where it cannot checkpoint (a flow-only run, an
 /// external solver's coupled run): state "terminated", written by the signal watcher just
 /// before the process exits, while the run itself holds the lock.
-pub fn record_terminated(dir: &Path, command: &[String], message: &str) -> Result<()> {
+pub fn record_terminated(
+    dir: &Path,
+    command: &[String],
+    started_unix_s: u64,
+    message: &str,
+) -> Result<()> {
     write_json(
         &dir.join(STATUS_FILE),
         &Status {
             state: "terminated",
             pid: std::process::id(),
             command,
-            started_unix_s: 0,
+            started_unix_s,
             updated_unix_s: unix_now(),
             message: Some(message.to_string()),
         },

@@ -1,13 +1,17 @@
-//! A mutation fuzzer for the manifest parser and the image readers, on stable Rust.
+//! A mutation fuzzer for the manifest parser, the image readers and the checkpoint reader, on
+//! stable Rust.
 //!
 //! ```text
 //! cargo run --release --example fuzz -- <target> [--seconds S | --iterations N] [--seed K]
 //!     [--corpus DIR] [--save DIR] [--timeout-ms T]
 //! cargo run --release --example fuzz -- --write-seeds fuzz/corpus
+//! cargo run --release --example fuzz -- --replay <target> <file> <layout seed>
 //! ```
 //!
 //! Targets: `manifest`, `raw` (plain and gzip), `mhd` (header + data file), `mha`, `tiff`,
-//! `zip`, `vtk`, `vti`. Each input is a seed from `fuzz/corpus/<target>/` after one to eight
+//! `zip`, `vtk`, `vti`, `checkpoint` (see [`checkpoint_scene`]: seven inputs in eight get a
+//! valid SHA-256 trailer after mutation, so the decoder behind the checksum is what is fuzzed,
+//! and an accepted checkpoint is run on to the end of its schedule). Each input is a seed from `fuzz/corpus/<target>/` after one to eight
 //! mutations (bit flips, byte sets, inserts, deletions, truncation, duplicated chunks, splices
 //! with another seed, and tokens the format knows). An input whose outcome (the error message
 //! with its digits removed) has not been seen yet joins the working corpus, a cheap stand-in
@@ -31,7 +35,17 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// The readers under test.
-pub const TARGETS: [&str; 8] = ["manifest", "raw", "mhd", "mha", "tiff", "zip", "vtk", "vti"];
+pub const TARGETS: [&str; 9] = [
+    "manifest",
+    "raw",
+    "mhd",
+    "mha",
+    "tiff",
+    "zip",
+    "vtk",
+    "vti",
+    "checkpoint",
+];
 
 /// How long and how hard to fuzz one target.
 #[derive(Clone, Debug)]
@@ -281,6 +295,18 @@ fn read_one(target: &str, dir: &Path, input: &[u8], layout_seed: u64) -> String 
                 Err(e) => e.to_string(),
             }
         }
+        "checkpoint" => {
+            let mut bytes = input.to_vec();
+            if layout_seed % 8 != 0 && bytes.len() >= 32 {
+                let n = bytes.len() - 32;
+                let digest = poretrap::coupling::checkpoint::sha256(&bytes[..n]);
+                bytes[n..].copy_from_slice(&digest);
+            }
+            match resume_checkpoint(&bytes, dir) {
+                Ok(s) => s,
+                Err(e) => format!("{e:#}"),
+            }
+        }
         _ => {
             let (file, opts) = match target {
                 "raw" => ("in.raw", raw_options(layout_seed)),
@@ -303,6 +329,137 @@ fn read_one(target: &str, dir: &Path, input: &[u8], layout_seed: u64) -> String 
             describe(read_image(&path, &opts))
         }
     }
+}
+
+/// The checkpoint target's scene: a square duct 8 voxels across and 16 long (5 µm voxels),
+/// 12 µm particles at 5 % carried at 1 mm/s, re-solves after 0.1 % of the pore volume is
+/// retained, four coupling intervals of 0.1 pore volume.
+struct CheckpointScene {
+    fluid: poretrap::image::voxel::PoreMask,
+    walls: poretrap::native::dem::WallField,
+    schedule: poretrap::coupling::run::Schedule,
+    dem: poretrap::native::dem::DemParams,
+    darcy_velocity: f64,
+    concentration: f64,
+}
+
+fn checkpoint_scene() -> CheckpointScene {
+    use poretrap::geom::Axis;
+    let fluid = poretrap::image::synthetic::square_duct(8, 16, 5e-6).expect("duct");
+    let walls = poretrap::native::dem::WallField::from_mask_closed(&fluid, Axis::X).expect("walls");
+    let darcy_velocity = 1e-3;
+    let length = 16.0 * 5e-6;
+    let pore_volume_time = fluid.porosity() * length / darcy_velocity;
+    CheckpointScene {
+        fluid,
+        walls,
+        schedule: poretrap::coupling::run::Schedule {
+            axis: Axis::X,
+            interval: 0.1 * pore_volume_time,
+            duration: 0.4 * pore_volume_time,
+            flow_update: 1e-3,
+            pore_volume_time,
+            wall_refine: 1,
+        },
+        dem: poretrap::native::dem::DemParams {
+            diameter: poretrap::native::dem::SizeDistribution::Constant(12e-6),
+            ..poretrap::native::dem::DemParams::default()
+        },
+        darcy_velocity,
+        concentration: 0.05,
+    }
+}
+
+/// The solvers of [`checkpoint_scene`] as a run builds them before it restores: the clean flow
+/// solved, the particles' injector set up from it, the frame writer writing into `dir`.
+fn scene_solvers(
+    scene: &CheckpointScene,
+) -> Result<
+    (
+        poretrap::coupling::native::NativeFlow,
+        poretrap::coupling::native::NativeParticles,
+        Box<dyn poretrap::coupling::SolvedFlow>,
+    ),
+    String,
+> {
+    use poretrap::coupling::FlowSolver;
+    let mut flow = poretrap::coupling::native::NativeFlow::new(
+        poretrap::native::stokes::StokesParams::default(),
+        scene.darcy_velocity,
+    );
+    let clean = flow.solve(&scene.fluid).map_err(|e| format!("{e:#}"))?;
+    let particles = poretrap::coupling::native::NativeParticles::new(
+        scene.dem.clone(),
+        &scene.fluid,
+        clean.as_ref(),
+        scene.schedule.axis,
+        scene.concentration,
+    )
+    .map_err(|e| format!("{e:#}"))?;
+    Ok((flow, particles, clean))
+}
+
+/// Restores `bytes` into fresh solvers of the scene and runs the loop on to the end of the
+/// schedule, as `poretrap run --resume` does.
+fn resume_checkpoint(bytes: &[u8], dir: &Path) -> anyhow::Result<String> {
+    let scene = checkpoint_scene();
+    let (mut flow, mut particles, _) = scene_solvers(&scene).map_err(anyhow::Error::msg)?;
+    let mut frames =
+        poretrap::pipeline::particle_frames::FrameWriter::new(&mut particles, dir.to_path_buf());
+    let (header, state, current) =
+        poretrap::coupling::checkpoint::restore(bytes, &mut flow, &mut frames)?;
+    let step = state.step;
+    let run = poretrap::coupling::run::run_loop_from(
+        &scene.fluid,
+        &scene.walls,
+        &scene.schedule,
+        &mut flow,
+        current,
+        &mut frames,
+        state,
+        |_| {},
+        &mut |_, _, _| Ok(()),
+    )?;
+    Ok(format!(
+        "restored {} at interval {step}, ran on to {} intervals, {} events",
+        header.axis,
+        run.intervals.len(),
+        run.events.len()
+    ))
+}
+
+/// Checkpoints of [`checkpoint_scene`] after intervals 1 and 3, as the run writes them.
+fn checkpoint_seeds(dir: &Path) -> Result<Vec<(String, Vec<u8>)>, String> {
+    let scene = checkpoint_scene();
+    let (mut flow, mut particles, clean) = scene_solvers(&scene)?;
+    let mut frames =
+        poretrap::pipeline::particle_frames::FrameWriter::new(&mut particles, dir.to_path_buf());
+    let header = poretrap::coupling::checkpoint::Header {
+        plan_sha256: "fuzz".into(),
+        axis: scene.schedule.axis,
+        threads: 1,
+    };
+    let mut seeds = Vec::new();
+    poretrap::coupling::run::run_loop_from(
+        &scene.fluid,
+        &scene.walls,
+        &scene.schedule,
+        &mut flow,
+        clean,
+        &mut frames,
+        poretrap::coupling::run::LoopState::start(),
+        |_| {},
+        &mut |state, flow, particles| {
+            if state.step == 1 || state.step == 3 {
+                let bytes =
+                    poretrap::coupling::checkpoint::encode(&header, state, flow, particles)?;
+                seeds.push((format!("after{}.bin", state.step), bytes));
+            }
+            Ok(())
+        },
+    )
+    .map_err(|e| format!("{e:#}"))?;
+    Ok(seeds)
 }
 
 /// The data files the `.mhd` seeds name: 64 bytes plain (`d.raw`) and zlib (`d.zraw`).
@@ -619,13 +776,19 @@ fn write_seeds(dir: &Path) -> Result<(), String> {
     ] {
         std::fs::write(mhd.join(name), text).map_err(|e| e.to_string())?;
     }
+    let folder = dir.join("checkpoint");
+    std::fs::create_dir_all(&folder).map_err(|e| e.to_string())?;
+    let scratch = tempfile::tempdir().map_err(|e| e.to_string())?;
+    for (name, bytes) in checkpoint_seeds(scratch.path())? {
+        std::fs::write(folder.join(name), bytes).map_err(|e| e.to_string())?;
+    }
     Ok(())
 }
 
 fn usage() -> String {
     format!(
         "usage: fuzz <target> [--seconds S | --iterations N] [--seed K] [--corpus DIR] \
-         [--save DIR] [--timeout-ms T]\n       fuzz --write-seeds DIR\ntargets: {}",
+         [--save DIR] [--timeout-ms T]\n       fuzz --write-seeds DIR\n       fuzz --replay TARGET FILE LAYOUT_SEED\ntargets: {}",
         TARGETS.join(", ")
     )
 }
@@ -667,8 +830,38 @@ fn parse_args(args: &[String]) -> Result<Config, String> {
     Ok(cfg)
 }
 
+/// One saved input (`crash-…-layout<seed>`, `hang-…`) read again, with its outcome and time.
+fn replay(args: &[String]) -> Result<String, String> {
+    let [target, file, seed] = args else {
+        return Err(usage());
+    };
+    let input = std::fs::read(file).map_err(|e| format!("{file}: {e}"))?;
+    let seed: u64 = seed
+        .parse()
+        .map_err(|_| format!("layout seed: expected a whole number, got '{seed}'"))?;
+    let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
+    let start = Instant::now();
+    let outcome = read_one(target, dir.path(), &input, seed);
+    Ok(format!(
+        "{outcome} ({:.3} s)",
+        start.elapsed().as_secs_f64()
+    ))
+}
+
 fn main() -> std::process::ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.first().map(String::as_str) == Some("--replay") {
+        return match replay(&args[1..]) {
+            Ok(line) => {
+                println!("{line}");
+                std::process::ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                std::process::ExitCode::from(2)
+            }
+        };
+    }
     if args.first().map(String::as_str) == Some("--write-seeds") {
         let Some(dir) = args.get(1) else {
             eprintln!("{}", usage());

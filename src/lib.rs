@@ -6,6 +6,7 @@
 
 pub mod coupling;
 pub mod doctor;
+pub mod fault;
 pub mod foam;
 pub mod geom;
 pub mod hpc;

@@ -19,7 +19,11 @@ fn a_short_fuzz_pass_finds_no_panic_and_no_hang() {
         let cfg = fuzz::Config {
             target: target.to_string(),
             duration: Duration::MAX,
-            iterations: if target == "manifest" { 300 } else { 500 },
+            iterations: match target {
+                "manifest" => 300,
+                "checkpoint" => 100,
+                _ => 500,
+            },
             seed: 18,
             corpus: Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus"),
             save: save.path().to_path_buf(),

@@ -54,6 +54,7 @@ fn setup(dir: &Path) -> LiggghtsSetup {
         grain_walls: false,
         wall_mesh: poretrap::liggghts::deck::WallMesh::Surface,
         library: None,
+        step_time_limit: None,
     }
 }
 
@@ -214,6 +215,45 @@ fn a_liggghts_error_shows_the_command_and_the_screen_tail_and_keeps_the_case() {
     for f in ["in.liggghts", "screen.liggghts", "Allrun", "in.byhand"] {
         assert!(dir.path().join(f).is_file(), "{f} lost");
     }
+}
+
+/// A request that runs past its wall-clock limit (step_time_limit) kills the worker's process
+/// group and says which request, which limit, and where the case is.
+#[test]
+fn a_request_past_its_time_limit_is_stopped_and_named() {
+    if !have_liggghts() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let mask = fluid_box();
+    let mut lg = LiggghtsParticles::new(
+        DemParams::default(),
+        &mask,
+        &Uniform([0.0; 3]),
+        None,
+        &LiggghtsSetup {
+            step_time_limit: Some(std::time::Duration::from_secs(1)),
+            ..setup(dir.path())
+        },
+    )
+    .unwrap();
+    lg.add_particle([25e-6, 50e-6, 150e-6], [0.0; 3], 10e-6)
+        .unwrap();
+    let start = std::time::Instant::now();
+    // a billion steps of one particle: hours of LIGGGHTS
+    let err = lg.command("run 1000000000").unwrap_err();
+    let msg = err.to_string();
+    println!("{msg} ({:.1} s)", start.elapsed().as_secs_f64());
+    assert!(
+        msg.starts_with(&format!(
+            "LIGGGHTS was stopped: `run 1000000000` ran past its wall-clock limit step_time_limit = 1.000 s from the manifest; the case is kept in {}; last lines of {}/screen.liggghts:\n",
+            dir.path().display(),
+            dir.path().display()
+        )),
+        "{msg}"
+    );
+    assert!(start.elapsed() < std::time::Duration::from_secs(60));
+    assert!(dir.path().join("in.liggghts").is_file(), "case lost");
 }
 
 /// A small sphere array run by `poretrap run` with `particles.solver: liggghts` and flow from

@@ -57,7 +57,10 @@ fn solve(
     let _one_at_a_time = OPENFOAM.lock().unwrap_or_else(|e| e.into_inner());
     let case = write_case(&case_dir(name), m, spec).expect("case renders");
     let opts = RunOptions {
-        solver_timeout: Some(std::time::Duration::from_secs(600)),
+        solver_timeout: Some(poretrap::proc::limit::StepLimit::new(
+            Some(std::time::Duration::from_secs(600)),
+            std::time::Duration::ZERO,
+        )),
         ..RunOptions::default()
     };
     let rt = tokio::runtime::Runtime::new().unwrap();

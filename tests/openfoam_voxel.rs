@@ -62,7 +62,10 @@ fn solve(foam: &Openfoam, name: &str, m: &PoreMask, spec: &CaseSpec) -> (FoamCas
     // A hung solver fails the test instead of stalling the suite.
     let opts = RunOptions {
         progress: Some(&mut report),
-        solver_timeout: Some(std::time::Duration::from_secs(600)),
+        solver_timeout: Some(poretrap::proc::limit::StepLimit::new(
+            Some(std::time::Duration::from_secs(600)),
+            std::time::Duration::ZERO,
+        )),
         ..RunOptions::default()
     };
     let rt = tokio::runtime::Runtime::new().unwrap();

@@ -215,6 +215,57 @@ fn killed_and_terminated_runs_resume_to_bit_identical_results() {
     resume(d, &termed);
     assert_same_outputs(&reference, &termed);
 
+    // A fault injected at a chosen point (PORETRAP_FAULT, `src/fault.rs`): SIGKILL or SIGTERM
+    // during a flow re-solve, during the DEM, inside an atomic write (temp file written, not
+    // yet renamed) and while the final outputs are written. Every one resumes to the same bytes.
+    for point in ["flow_solve:2", "dem:30", "write:100", "outputs:1"] {
+        for signal in ["KILL", "TERM"] {
+            let name = format!("{}_{signal}", point.replace(':', "_"));
+            let out = d.join(&name);
+            let o = Command::new(env!("CARGO_BIN_EXE_poretrap"))
+                .args(["--quiet", "run", "m.yaml", "--out", &name])
+                .args(["--checkpoint-every", "0"])
+                .env("PORETRAP_FAULT", format!("{point}:{signal}"))
+                .current_dir(d)
+                .output()
+                .unwrap();
+            let stderr = String::from_utf8_lossy(&o.stderr);
+            use std::os::unix::process::ExitStatusExt;
+            match (signal, point) {
+                ("KILL", _) => {
+                    assert_eq!(o.status.signal(), Some(libc::SIGKILL), "{name}: {stderr}")
+                }
+                // after the last interval there is no boundary left to stop at: the run ends
+                ("TERM", "outputs:1") => {
+                    assert!(o.status.success(), "{name}: {stderr}");
+                    assert_same_outputs(&reference, &out);
+                    continue;
+                }
+                _ => {
+                    assert_eq!(o.status.code(), Some(75), "{name}: {stderr}");
+                    assert!(
+                        stderr.contains("stopped on request (SIGTERM) after coupling interval "),
+                        "{name}: {stderr}"
+                    );
+                }
+            }
+            assert!(!out.join("results.json").exists(), "{name}: results.json");
+            let status = std::fs::read_to_string(out.join("status.json")).unwrap();
+            let state = if signal == "KILL" {
+                "running"
+            } else {
+                "stopped"
+            };
+            assert!(
+                status.contains(&format!("\"state\": \"{state}\"")),
+                "{name}: {status}"
+            );
+            resume(d, &out);
+            assert_same_outputs(&reference, &out);
+            println!("{name}: resumed to the same outputs");
+        }
+    }
+
     // A finished run has nothing to resume.
     let o = poretrap(d, &["run", "--resume", "ref"]);
     assert_eq!(o.status, Some(1));

@@ -45,12 +45,12 @@ fn wait_for(what: &str, limit: Duration, mut f: impl FnMut() -> bool) {
     }
 }
 
-fn foam_manifest(dir: &Path) {
+fn foam_manifest(dir: &Path, extra: &str) {
     let pack = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/quickstart/pack.mhd");
     std::fs::write(
         dir.join("m.yaml"),
         format!(
-            "version: 1\nname: signals\nimage:\n  path: {}\n  pore_label: 0\n  crop: {{ origin: [0, 0, 0], size: [40, 40, 40] }}\nflow: {{ solver: openfoam, axis: x }}\n",
+            "version: 1\nname: signals\nimage:\n  path: {}\n  pore_label: 0\n  crop: {{ origin: [0, 0, 0], size: [40, 40, 40] }}\nflow: {{ solver: openfoam, axis: x }}\n{extra}",
             pack.display()
         ),
     )
@@ -65,8 +65,8 @@ fn sigterm_and_sigkill_never_leave_the_solver_running() {
     }
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
-    foam_manifest(d);
-    for signal in [libc::SIGTERM, libc::SIGKILL] {
+    foam_manifest(d, "");
+    for signal in [libc::SIGTERM, libc::SIGINT, libc::SIGKILL] {
         let out = format!("o{signal}");
         let run = Command::new(env!("CARGO_BIN_EXE_poretrap"))
             .args(["--quiet", "run", "m.yaml", "--out", &out])
@@ -86,12 +86,17 @@ fn sigterm_and_sigkill_never_leave_the_solver_running() {
         wait_for("simpleFoam ended", Duration::from_secs(10), || {
             ended(solver)
         });
-        if signal == libc::SIGTERM {
+        if signal != libc::SIGKILL {
             let stderr = String::from_utf8_lossy(&output.stderr);
-            assert_eq!(output.status.code(), Some(143), "{stderr}");
+            let (code, name) = if signal == libc::SIGTERM {
+                (143, "SIGTERM")
+            } else {
+                (130, "SIGINT")
+            };
+            assert_eq!(output.status.code(), Some(code), "{stderr}");
             assert_eq!(
                 stderr.trim(),
-                format!("error: {out}: terminated by SIGTERM; this run cannot checkpoint (only native flow + native particle runs do): start it again")
+                format!("error: {out}: terminated by {name}; this run cannot checkpoint (only native flow + native particle runs do): start it again")
             );
             let status = std::fs::read_to_string(d.join(&out).join("status.json")).unwrap();
             assert!(status.contains("\"state\": \"terminated\""), "{status}");
@@ -99,4 +104,46 @@ fn sigterm_and_sigkill_never_leave_the_solver_running() {
         }
         assert!(!d.join(&out).join("results.json").exists());
     }
+}
+
+/// step_time_limit: a solver past it is stopped with its process group, the error names the
+/// step, the limit and the kept case, and the run folder says it failed.
+#[test]
+fn a_step_past_its_time_limit_is_stopped_and_named() {
+    if Command::new("simpleFoam").arg("-help").output().is_err() {
+        println!("skipping: simpleFoam not found");
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    // simpleFoam needs about 10 s on this crop; the meshing steps well under 1 s each
+    foam_manifest(d, "step_time_limit: 3 s\n");
+    let start = std::time::Instant::now();
+    let output = Command::new(env!("CARGO_BIN_EXE_poretrap"))
+        .args(["--quiet", "run", "m.yaml", "--out", "o"])
+        .current_dir(d)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    println!("{stderr}({:.1} s)", start.elapsed().as_secs_f64());
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    let case = d.join("o/cases/openfoam_x");
+    assert!(
+        stderr.contains(&format!(
+            "error: flow (OpenFOAM, axis x): simpleFoam was stopped: it ran past its wall-clock limit step_time_limit = 3.000 s from the manifest; the case is kept in o/cases/openfoam_x\nprocess didn't exit successfully: `WM_PROJECT_DIR={} {}` (in o/cases/openfoam_x) timed out after 3 s and was killed\n--- last 20 lines of o/cases/openfoam_x/log.simpleFoam ---\n",
+            "/usr/share/openfoam", "/usr/bin/simpleFoam"
+        )),
+        "{stderr}"
+    );
+    assert!(case.join("log.simpleFoam").is_file());
+    assert!(!d.join("o/results.json").exists());
+    let status = std::fs::read_to_string(d.join("o/status.json")).unwrap();
+    assert!(status.contains("\"state\": \"failed\""), "{status}");
+    // no simpleFoam is left running in the case
+    let left = std::fs::read_dir("/proc").unwrap().flatten().any(|e| {
+        let p = e.path();
+        std::fs::read_to_string(p.join("comm")).is_ok_and(|c| c.trim() == "simpleFoam")
+            && std::fs::read_link(p.join("cwd")).is_ok_and(|c| c == case)
+    });
+    assert!(!left, "a simpleFoam is left running in {}", case.display());
 }

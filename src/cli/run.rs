@@ -2,15 +2,15 @@
 
 use anyhow::{bail, Context};
 use poretrap::pipeline::checkpoint::{
-    finished_without_checkpoint, request_stop, stop_requested, Interrupted,
+    finished_without_checkpoint, request_stop, stop_signal, Interrupted,
 };
 use poretrap::pipeline::plan::{FlowSolverKind, ParticleSolverKind, Plan};
 use poretrap::pipeline::run_folder::{record_terminated, unix_now};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Exit status of a run stopped by SIGTERM after writing its checkpoint (EX_TEMPFAIL of
-/// sysexits.h: "try again later", i.e. resume).
+/// Exit status of a run stopped by SIGTERM or SIGINT after writing its checkpoint (EX_TEMPFAIL
+/// of sysexits.h: "try again later", i.e. resume).
 pub const EXIT_INTERRUPTED: u8 = 75;
 
 #[derive(clap::Args, Debug)]
@@ -30,7 +30,8 @@ pub struct Args {
     #[arg(long, value_name = "DIR")]
     resume: Option<PathBuf>,
     /// Wall-clock seconds between checkpoints of a coupled run; 0 writes one after every
-    /// coupling interval. SIGTERM always writes one at the next interval boundary and stops.
+    /// coupling interval. SIGTERM or SIGINT (Ctrl-C) always writes one at the next interval
+    /// boundary and stops.
     #[arg(long, value_name = "SECONDS", default_value_t = 300.0)]
     checkpoint_every: f64,
     /// Override a manifest key for this run, checked as if it were in the file (repeatable):
@@ -40,18 +41,19 @@ pub struct Args {
     set: Vec<String>,
 }
 
-/// Runs that write checkpoints (and so stop at an interval boundary on SIGTERM).
+/// Runs that write checkpoints (and so stop at an interval boundary on SIGTERM or SIGINT).
 fn checkpointable(plan: &Plan) -> bool {
     plan.particles.as_ref().is_some_and(|p| {
         p.solver == ParticleSolverKind::Native && plan.flow.solver == FlowSolverKind::Native
     })
 }
 
-extern "C" fn on_sigterm(_: libc::c_int) {
-    request_stop();
+extern "C" fn on_stop_signal(signal: libc::c_int) {
+    request_stop(signal);
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    poretrap::fault::arm_from_env().map_err(anyhow::Error::msg)?;
     let (loaded, plan_yaml, out) = match &args.resume {
         Some(dir) => {
             if finished_without_checkpoint(dir) {
@@ -95,16 +97,20 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             args.checkpoint_every
         );
     }
-    // SIGTERM (a scheduler's time limit, `scancel`): a native coupled run checkpoints at the
-    // next coupling interval, then stops (exit 75). Any other run cannot checkpoint: a watcher
-    // records the end in status.json and exits 143 at once; the external solvers started
-    // under `proc` get SIGTERM from the kernel as poretrap ends (proc::orphan).
+    // SIGTERM (a scheduler's time limit, `scancel`) or SIGINT (Ctrl-C): a native coupled run
+    // checkpoints at the next coupling interval, then stops (exit 75). Any other run cannot
+    // checkpoint: a watcher records the end in status.json and exits 128 + the signal's number
+    // at once, after forwarding the signal to the process group of every external solver
+    // running (proc::orphan::terminate_all); the kernel's parent-death signal covers a
+    // poretrap that is killed outright.
     // SAFETY: the handler does one atomic store, which is async-signal-safe.
-    unsafe {
-        libc::signal(
-            libc::SIGTERM,
-            on_sigterm as extern "C" fn(libc::c_int) as libc::sighandler_t,
-        );
+    for signal in [libc::SIGTERM, libc::SIGINT] {
+        unsafe {
+            libc::signal(
+                signal,
+                on_stop_signal as extern "C" fn(libc::c_int) as libc::sighandler_t,
+            );
+        }
     }
     if !checkpointable(&loaded.plan) {
         let dir = out.clone();
@@ -112,13 +118,21 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         let started = unix_now();
         std::thread::spawn(move || loop {
             std::thread::sleep(std::time::Duration::from_millis(50));
-            if stop_requested() {
-                let message = "terminated by SIGTERM; this run cannot checkpoint (only native flow + native particle runs do): start it again";
-                if let Err(e) = record_terminated(&dir, &command, started, message) {
+            if let Some(signal) = stop_signal() {
+                let message = format!("terminated by {signal}; this run cannot checkpoint (only native flow + native particle runs do): start it again");
+                if let Err(e) = record_terminated(&dir, &command, started, &message) {
                     eprintln!("note: {e:#}");
                 }
                 eprintln!("error: {}: {message}", dir.display());
-                std::process::exit(143);
+                let (code, sig) = if signal == "SIGINT" {
+                    (130, libc::SIGINT)
+                } else {
+                    (143, libc::SIGTERM)
+                };
+                // the solvers' whole process groups, not only the direct children that the
+                // parent-death signal reaches
+                poretrap::proc::orphan::terminate_all(sig);
+                std::process::exit(code);
             }
         });
     }

@@ -200,9 +200,17 @@ pub fn decode_field(d: &mut Dec) -> Result<FluidField, DecodeError> {
     Ok(field)
 }
 
+/// Largest net outflow of a cell of a restored field, relative to the largest face flux. A
+/// solved MAC field conserves mass to the solver's tolerance: 1.7e-5 measured on the re-solves
+/// of the 48³ quickstart crop at the default tolerance (tests/resume.rs), so a face velocity
+/// that is not what the solver wrote (one that would send the particles off at absurd speeds)
+/// shows at its two cells; 1e-2 leaves the solver a margin of several hundred.
+pub const MAX_RELATIVE_DIVERGENCE: f64 = 1e-2;
+
 /// What [`crate::native::stokes::VelocitySampler`] relies on: a grid of at most `u32::MAX`
 /// voxels, fluid cells inside it, one face velocity per cell and component,
-/// one pressure per cell, outlet cells inside the grid with one velocity each.
+/// one pressure per cell, outlet cells inside the grid with one velocity each; and what a
+/// solved field is: finite values, mass conserved in every cell.
 fn check_field(f: &FluidField) -> Result<(), DecodeError> {
     let bad = |what, detail: String| DecodeError::Inconsistent { what, detail };
     let voxels = crate::geom::checked_volume(f.dims)
@@ -236,6 +244,47 @@ fn check_field(f: &FluidField) -> Result<(), DecodeError> {
     for (what, n, want) in lengths {
         if n != want {
             return Err(bad(what, format!("{n} values for {want} cells")));
+        }
+    }
+    if !(f.voxel_size.is_finite() && f.voxel_size > 0.0) {
+        return Err(bad("voxel size", format!("{} m", f.voxel_size)));
+    }
+    let values = [
+        ("face velocity x", &f.face_velocity[0]),
+        ("face velocity y", &f.face_velocity[1]),
+        ("face velocity z", &f.face_velocity[2]),
+        ("pressure", &f.pressure),
+        ("outlet velocity", &f.outlet_velocity),
+    ];
+    for (what, list) in values {
+        if let Some((n, v)) = list.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(bad(what, format!("value {n} is {v}")));
+        }
+    }
+    let umax = f.face_velocity[..]
+        .iter()
+        .chain([&f.outlet_velocity])
+        .flatten()
+        .fold(0.0f64, |a, &b| a.max(b.abs()));
+    let flux = umax * f.voxel_size * f.voxel_size;
+    let divergence = f.cell_divergence();
+    if let Some((n, d)) = divergence
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+    {
+        // false for NaN too
+        let conserved = d.abs() <= MAX_RELATIVE_DIVERGENCE * flux;
+        if !conserved {
+            return Err(bad(
+                "flow field",
+                format!(
+                    "cell {} loses {:e} m³/s, {:.1e} of the largest face flux (a solved field conserves mass to {MAX_RELATIVE_DIVERGENCE:e})",
+                    f.cells[n],
+                    d,
+                    d.abs() / flux
+                ),
+            ));
         }
     }
     Ok(())
@@ -430,6 +479,40 @@ mod tests {
             refusal(&field),
             "inconsistent pressure: 71 values for 72 cells"
         );
+    }
+
+    /// A face velocity that is not the solver's breaks mass conservation at its two cells; a
+    /// value that is not a number is named as such.
+    #[test]
+    fn a_field_that_loses_mass_or_holds_nan_is_refused() {
+        let field = duct_field();
+        let div = field.cell_divergence();
+        let umax = field.face_velocity[0]
+            .iter()
+            .fold(0.0f64, |a, &b| a.max(b.abs()));
+        let worst = div.iter().fold(0.0f64, |a, &b| a.max(b.abs())) / (umax * 4e-12);
+        assert!(
+            worst < MAX_RELATIVE_DIVERGENCE * 1e-2,
+            "solved field: {worst:e}"
+        );
+        let mut bent = field.clone();
+        // the x face between cells 20 and 21 of the middle row carries twice its flow
+        let n = bent
+            .cells
+            .iter()
+            .position(|&l| l == 4 + 8 * (2 + 5 * 2))
+            .unwrap();
+        bent.face_velocity[0][n] *= 2.0;
+        let msg = refusal(&bent);
+        assert!(
+            msg.starts_with("inconsistent flow field: cell ")
+                && msg
+                    .contains(" of the largest face flux (a solved field conserves mass to 1e-2)"),
+            "{msg}"
+        );
+        let mut nan = field.clone();
+        nan.pressure[3] = f64::NAN;
+        assert_eq!(refusal(&nan), "inconsistent pressure: value 3 is NaN");
     }
 
     #[test]

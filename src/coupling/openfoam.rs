@@ -12,7 +12,7 @@ use std::time::Instant;
 use super::cell_flow::CellCentredFlow;
 use super::{FlowSolveRecord, FlowSolver, SolvedFlow};
 use crate::foam::case::{write_case, CaseSpec, FoamCase};
-use crate::foam::run::{run_case, FlowResult, Openfoam, Progress, RunOptions};
+use crate::foam::run::{run_case, step_limits, FlowResult, Openfoam, Progress, RunOptions};
 use crate::foam::tet_case::MeshRoute;
 use crate::foam::warm::write_warm_start;
 use crate::geom::Vec3;
@@ -38,8 +38,8 @@ pub struct WarmStart<'a> {
 }
 
 /// Write the case of `fluid` into `dir`, start it from `start` when given, run every step
-/// (Ctrl-C kills the solver's process group and keeps the case) and check that the flow rate
-/// stagnated. `what` names the step in errors ("flow (OpenFOAM, axis x)").
+/// (each under its wall-clock limit, `foam::run::step_limits`; the case is kept on any
+/// failure) and check that the flow rate stagnated. `what` names the step in errors ("flow (OpenFOAM, axis x)").
 pub fn solve_case(
     foam: &Openfoam,
     dir: &Path,
@@ -61,17 +61,20 @@ pub fn solve_case(
         .enable_all()
         .build()
         .context("starting the process supervisor")?;
-    let cancel = {
-        let _inside = runtime.enter();
-        Cancel::on_ctrl_c()
-    };
+    // SIGINT and SIGTERM are poretrap's own (`cli::run`): the run records its end and forwards
+    // the signal to every solver's process group (`proc::orphan::terminate_all`).
+    let cancel = Cancel::new();
     let result = runtime
         .block_on(run_case(
             foam,
             &case,
-            RunOptions {
-                progress,
-                ..RunOptions::default()
+            {
+                let (mesh, solver) = step_limits(&case, foam.step_time_limit);
+                RunOptions {
+                    step_timeout: mesh,
+                    solver_timeout: Some(solver),
+                    progress,
+                }
             },
             &cancel,
         ))
@@ -195,6 +198,7 @@ mod tests {
             bin_dir: PathBuf::new(),
             wm_project_dir: PathBuf::new(),
             gmsh: None,
+            step_time_limit: None,
         };
         let f = OpenfoamFlow::new(
             foam,

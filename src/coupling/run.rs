@@ -156,6 +156,7 @@ pub fn run_loop_from(
     for step in first..steps {
         let t = state.time;
         let dt = (schedule.duration - t).min(schedule.interval);
+        crate::fault::reached(crate::fault::Point::Dem);
         particles.advance(flow.as_ref(), walls, dt, &mut state.events)?;
         state.time = if step + 1 == steps {
             schedule.duration
@@ -172,6 +173,7 @@ pub fn run_loop_from(
             let (painted, n) = paint_spheres(clean, &retained);
             match PoreSpace::percolating_fluid(&painted, schedule.axis) {
                 Ok(fluid) => {
+                    crate::fault::reached(crate::fault::Point::FlowSolve);
                     flow = flow_solver.solve(&fluid)?;
                     state.flow_solves += 1;
                     max_fluid_speed = match (max_fluid_speed, flow.max_speed()) {

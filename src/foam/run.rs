@@ -10,8 +10,11 @@ use crate::foam::case::{FoamCase, Stagnation, DEBIAN_WM_PROJECT_DIR};
 use crate::foam::results::{self, ResultsError};
 use crate::foam::tet_case::{patch_types, MeshRoute, DUAL_ARGS, GEO_FILE, GEO_KEEP_FILE, MSH_FILE};
 use crate::geom::Vec3;
+use crate::proc::limit::StepLimit;
 use crate::proc::probe::find_on_path;
-use crate::proc::supervise::{Cancel, LineAction, ProcessBuilder, ProcessError, TAIL_LINES};
+use crate::proc::supervise::{
+    Cancel, Failure, LineAction, ProcessBuilder, ProcessError, TAIL_LINES,
+};
 
 /// The programs a voxel flow run needs.
 pub const PROGRAMS: &[&str] = &[
@@ -51,6 +54,15 @@ pub enum FoamError {
     },
     #[error("step gmsh failed: gmsh wrote no tetrahedra for the pore surface; the case is kept in {}; the voxel route meshes any image (flow.mesh: voxel)\n--- last lines of log.gmsh ---\n{tail}", case.display())]
     GmshNoVolume { case: PathBuf, tail: String },
+    #[error("{step} was stopped: it ran past {limit}; the case is kept in {}\n{source}", case.display())]
+    TimedOut {
+        step: String,
+        case: PathBuf,
+        /// [`StepLimit::describe`] of the limit it ran past.
+        limit: String,
+        #[source]
+        source: Box<ProcessError>,
+    },
     #[error("{step} failed; the case is kept in {}\n{source}", case.display())]
     Step {
         step: String,
@@ -96,6 +108,41 @@ pub struct Openfoam {
     pub wm_project_dir: PathBuf,
     /// gmsh on PATH, if any (only the gmsh mesh route needs it).
     pub gmsh: Option<PathBuf>,
+    /// Wall-clock limit of every step (the manifest's step_time_limit); `None`: each step's
+    /// default from its estimate ([`step_limits`]).
+    pub step_time_limit: Option<Duration>,
+}
+
+/// simpleFoam's wall time per cell and iteration, s, for the default limit: measured 2.3e-6
+/// serial on the quickstart 40³ crop (22,529 cells, 195 iterations, ExecutionTime 10.06 s,
+/// 2026-12-23); twice that leaves room for larger meshes' cache misses.
+pub const SOLVER_S_PER_CELL_ITERATION: f64 = 5e-6;
+
+/// A meshing or post-processing step's wall time per cell of the mesh box (blockMesh meshes
+/// every voxel; gmsh's cells are counted as 10 per fluid voxel), s, plus [`STEP_START_S`]:
+/// blockMesh + subsetMesh + checkMesh + postProcess took 2.4 s on the 64,000-voxel box of
+/// the same crop, mostly program start.
+pub const STEP_S_PER_BOX_CELL: f64 = 2e-5;
+pub const STEP_START_S: f64 = 2.0;
+
+/// The limits of `case`'s meshing/post-processing steps and of its solver.
+pub fn step_limits(case: &FoamCase, set: Option<Duration>) -> (StepLimit, StepLimit) {
+    let box_cells = match case.spec.mesh {
+        MeshRoute::Voxel => case.dims.iter().product::<usize>(),
+        MeshRoute::Gmsh(_) => 10 * case.fluid_voxels,
+    } as f64;
+    let cells = match case.spec.mesh {
+        MeshRoute::Voxel => case.cells.len(),
+        MeshRoute::Gmsh(_) => 10 * case.fluid_voxels,
+    } as f64;
+    let mesh = STEP_START_S + box_cells * STEP_S_PER_BOX_CELL;
+    let solver = STEP_START_S
+        + cells * case.spec.max_iterations as f64 * SOLVER_S_PER_CELL_ITERATION
+            / case.spec.processes.max(1) as f64;
+    (
+        StepLimit::new(set, Duration::from_secs_f64(mesh)),
+        StepLimit::new(set, Duration::from_secs_f64(solver)),
+    )
 }
 
 impl Openfoam {
@@ -157,6 +204,7 @@ impl Openfoam {
             bin_dir: bin_dir.unwrap_or_default(),
             wm_project_dir: wm,
             gmsh: find_on_path("gmsh", path_var),
+            step_time_limit: None,
         })
     }
 
@@ -184,10 +232,10 @@ pub struct Progress {
 
 /// How the steps are run.
 pub struct RunOptions<'a> {
-    /// Timeout of each meshing and post-processing step (default 10 min).
-    pub step_timeout: Duration,
-    /// Timeout of the solver (default: none; the iteration cap bounds it).
-    pub solver_timeout: Option<Duration>,
+    /// Limit of each meshing and post-processing step (default [`crate::proc::limit::FLOOR`]).
+    pub step_timeout: StepLimit,
+    /// Limit of the solver (default: none; the iteration cap bounds it).
+    pub solver_timeout: Option<StepLimit>,
     /// Called for every solver iteration.
     pub progress: Option<&'a mut (dyn FnMut(&Progress) + Send)>,
 }
@@ -195,7 +243,7 @@ pub struct RunOptions<'a> {
 impl Default for RunOptions<'_> {
     fn default() -> Self {
         RunOptions {
-            step_timeout: Duration::from_secs(600),
+            step_timeout: StepLimit::new(None, Duration::ZERO),
             solver_timeout: None,
             progress: None,
         }
@@ -403,15 +451,27 @@ pub async fn run_case(
     let dir = case.dir.as_path();
     let started = std::time::Instant::now();
     let mut timings = Vec::new();
-    let step_err = |step: &str, source: ProcessError| FoamError::Step {
-        step: step.to_string(),
-        case: dir.to_path_buf(),
-        source: Box::new(source),
-    };
     let t = opts.step_timeout;
+    let solver_limit = opts.solver_timeout;
+    let step_err = |step: &str, source: ProcessError| match source.failure {
+        Failure::Timeout(_) => FoamError::TimedOut {
+            step: step.to_string(),
+            case: dir.to_path_buf(),
+            limit: match solver_limit {
+                Some(l) if step == "simpleFoam" => l.describe(),
+                _ => t.describe(),
+            },
+            source: Box::new(source),
+        },
+        _ => FoamError::Step {
+            step: step.to_string(),
+            case: dir.to_path_buf(),
+            source: Box::new(source),
+        },
+    };
 
     let run = |p: ProcessBuilder, step: &'static str| async move {
-        p.timeout(t)
+        p.timeout(t.limit)
             .run(cancel)
             .await
             .map(|f| (step.to_string(), f.elapsed))
@@ -587,7 +647,7 @@ pub async fn run_case(
         ]);
     }
     if let Some(st) = opts.solver_timeout {
-        solver = solver.timeout(st);
+        solver = solver.timeout(st.limit);
     }
     let mut watch = StagnationWatch::new(case.spec.stagnation);
     let control_dict = dir.join("system").join("controlDict");

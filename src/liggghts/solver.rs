@@ -53,6 +53,9 @@ pub struct LiggghtsSetup {
     pub wall_mesh: WallMesh,
     /// Library file to load instead of libliggghts.so.3 (`PORETRAP_LIBLIGGGHTS` for the worker).
     pub library: Option<PathBuf>,
+    /// Wall-clock limit of every request to LIGGGHTS (`None`: 10 × its estimate, at least
+    /// 10 min; `client`).
+    pub step_time_limit: Option<std::time::Duration>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -164,6 +167,7 @@ impl LiggghtsParticles {
             "screen.liggghts",
             "log.liggghts",
             setup.library.as_deref(),
+            setup.step_time_limit,
         )?;
         worker.ok(&Request::File {
             path: "in.liggghts".into(),

@@ -80,6 +80,12 @@ pub const PORE_VOLUMES: Bound = Bound {
     high: 1e4,
     unit: "pore volumes",
 };
+pub const STEP_TIME_LIMIT: Bound = Bound {
+    key: "step_time_limit",
+    low: 1.0,
+    high: 1e7,
+    unit: "s",
+};
 /// flow.refine: flow cells per voxel edge.
 pub const MAX_REFINE: usize = 16;
 

@@ -2,7 +2,7 @@
 //!
 //! Serialising a parsed [`Manifest`] writes every default out, which is what `plan.yaml` holds.
 
-use super::quantity::{Density, Length, Pressure, PressureGradient, Viscosity};
+use super::quantity::{Density, Length, Pressure, PressureGradient, Time, Viscosity};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -40,6 +40,12 @@ pub struct Manifest {
     /// Batch-job resources for `poretrap export` (SLURM); absent: one node, flow.processes tasks.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hpc: Option<super::raw_hpc::HpcSection>,
+    /// Wall-clock limit of every external solver step (each OpenFOAM program, each request to
+    /// LIGGGHTS), e.g. "2 h"; a step past it is stopped with its process group and the run
+    /// fails naming it. Absent: each step's estimated time × 10, at least 10 min. Between 1 s
+    /// and 1e7 s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_time_limit: Option<Time>,
 }
 
 fn default_seed() -> u64 {

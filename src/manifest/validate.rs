@@ -24,7 +24,11 @@ pub fn validate(manifest: &Manifest, file: &Path) -> Result<Plan, ManifestError>
     }
     let base = file.parent().map(Path::to_path_buf).unwrap_or_default();
     let image = validate_image(&manifest.image, &base).map_err(bad)?;
-    let flow = validate_flow(&manifest.flow, &base).map_err(bad)?;
+    let mut flow = validate_flow(&manifest.flow, &base).map_err(bad)?;
+    if let Some(t) = &manifest.step_time_limit {
+        bounds::STEP_TIME_LIMIT.check(&t.text, t.si).map_err(bad)?;
+        flow.step_time_limit = Some(std::time::Duration::from_secs_f64(t.si));
+    }
     if manifest.particles.is_some() && flow.refine > 1 {
         return Err(bad(format!(
             "flow.refine: {} is for flow-only runs; with particles the flow the particles sample and the painting of retained particles use the image grid (particles.wall_refine refines the DEM walls only); remove flow.refine (a finer image, or a smaller image.downsample, refines a particle run's flow grid)",
@@ -318,6 +322,7 @@ fn validate_flow(flow: &FlowSection, base: &Path) -> Result<FlowPlan, String> {
             SurfaceName::Smoothed => FlowSurface::Smoothed,
             SurfaceName::Staircase => FlowSurface::Staircase,
         },
+        step_time_limit: None,
         resolution_probes: flow.resolution_probes,
         resolution_tolerance: flow.resolution_tolerance,
     })

@@ -160,6 +160,7 @@ pub fn validate_particles(
             (NearWallName::Faxen, _) => NearWall::Faxen,
             (NearWallName::Auto, _) => NearWall::Auto,
         },
+        step_time_limit: flow.step_time_limit,
     })
 }
 

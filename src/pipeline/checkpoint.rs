@@ -1,6 +1,7 @@
 //! `checkpoints/` of a run: the coupling loop's state written at interval boundaries
 //! (atomically: temp file + rename), read back by `poretrap run --resume`, and the stop request
-//! (SIGTERM from a scheduler's time limit) that makes the loop checkpoint and end cleanly.
+//! (SIGTERM from a scheduler's time limit, SIGINT from Ctrl-C) that makes the loop checkpoint and
+//! end cleanly.
 
 use super::output::{write_atomic, write_json};
 use crate::coupling::checkpoint::{self, Header};
@@ -10,29 +11,43 @@ use crate::geom::Axis;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicI32, Ordering};
 use std::time::Instant;
 
-static STOP: AtomicBool = AtomicBool::new(false);
+/// The signal that asked for a stop (0: none).
+static STOP: AtomicI32 = AtomicI32::new(0);
 
-/// Ask the running loop to checkpoint at the next interval boundary and stop. Async-signal-safe
-/// (one atomic store): a SIGTERM handler may call it.
-pub fn request_stop() {
-    STOP.store(true, Ordering::SeqCst);
+/// Ask the running loop to checkpoint at the next interval boundary and stop, because of
+/// `signal` (SIGTERM, SIGINT). Async-signal-safe (one atomic store): a signal handler may call
+/// it.
+pub fn request_stop(signal: i32) {
+    STOP.store(signal, Ordering::SeqCst);
 }
 
-/// A stop was requested (SIGTERM).
+/// A stop was requested.
 pub fn stop_requested() -> bool {
-    STOP.load(Ordering::SeqCst)
+    STOP.load(Ordering::SeqCst) != 0
+}
+
+/// The signal that asked for the stop, by name (SIGTERM, SIGINT), if one did.
+pub fn stop_signal() -> Option<&'static str> {
+    match STOP.load(Ordering::SeqCst) {
+        0 => None,
+        libc::SIGINT => Some("SIGINT"),
+        libc::SIGTERM => Some("SIGTERM"),
+        _ => Some("a signal"),
+    }
 }
 
 /// The run stopped on request after writing a checkpoint; not a failure of the physics.
 #[derive(Debug, thiserror::Error)]
 #[error(
-    "stopped on request (SIGTERM) after coupling interval {step} ({pore_volumes:.3} pore volumes, t = {time_s:e} s); checkpoint written to {}; continue with `poretrap run --resume {}`",
+    "stopped on request ({signal}) after coupling interval {step} ({pore_volumes:.3} pore volumes, t = {time_s:e} s); checkpoint written to {}; continue with `poretrap run --resume {}`",
     file.display(), out.display()
 )]
 pub struct Interrupted {
+    /// The signal that asked for the stop (SIGTERM, SIGINT).
+    pub signal: &'static str,
     pub step: usize,
     pub time_s: f64,
     pub pore_volumes: f64,
@@ -172,6 +187,7 @@ impl CheckpointOptions {
             last = Instant::now();
             if stop && !end {
                 return Err(Interrupted {
+                    signal: stop_signal().unwrap_or("a signal"),
                     step: state.step,
                     time_s: state.time,
                     pore_volumes: state.time / pore_volume_time,

@@ -318,7 +318,8 @@ pub fn openfoam_setup(flow: &FlowPlan, axis: Axis) -> Result<(Openfoam, CaseSpec
     let FlowDrive::PressureDrop(pressure_drop) = flow.drive else {
         bail!("flow.body_force: the OpenFOAM route is driven by a pressure drop");
     };
-    let foam = Openfoam::locate(flow.openfoam_dir.as_deref(), None, flow.processes > 1)?;
+    let mut foam = Openfoam::locate(flow.openfoam_dir.as_deref(), None, flow.processes > 1)?;
+    foam.step_time_limit = flow.step_time_limit;
     let spec = case_spec(flow, axis, pressure_drop, foam.wm_project_dir.clone())?;
     Ok((foam, spec))
 }

@@ -40,6 +40,7 @@ pub fn write_atomic_with<T>(
         .set_permissions(std::fs::Permissions::from_mode(0o644))
         .and_then(|_| tmp.as_file().sync_data())
         .with_context(|| format!("writing {}", path.display()))?;
+    crate::fault::reached(crate::fault::Point::Write);
     tmp.persist(path)
         .map_err(|e| e.error)
         .with_context(|| format!("renaming the temp file to {}", path.display()))?;

@@ -234,6 +234,7 @@ pub fn run_particles(
                 grain_walls: true,
                 wall_mesh: particles.liggghts_walls,
                 library: None,
+                step_time_limit: particles.step_time_limit,
             };
             external.insert(
                 LiggghtsParticles::new(

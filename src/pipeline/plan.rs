@@ -83,6 +83,9 @@ pub struct ParticlePlan {
     /// Wall correction of the drag (`auto` decided at the run from the pore space; LIGGGHTS
     /// runs are always `None`).
     pub near_wall: crate::native::dem::NearWall,
+    /// Wall-clock limit of each request to LIGGGHTS (the manifest's step_time_limit, as the
+    /// flow's); `None`: each request's default from its estimate (`liggghts::client`).
+    pub step_time_limit: Option<std::time::Duration>,
 }
 
 pub use crate::liggghts::deck::WallMesh;
@@ -188,6 +191,9 @@ pub struct FlowPlan {
     pub resolution_probes: usize,
     /// `run` warns when the estimated relative discretisation error of k exceeds this.
     pub resolution_tolerance: f64,
+    /// Wall-clock limit of each OpenFOAM step (the manifest's top-level step_time_limit);
+    /// `None`: each step's default from its estimate (`foam::run::step_limits`).
+    pub step_time_limit: Option<std::time::Duration>,
 }
 
 /// How OpenFOAM's mesh is made.

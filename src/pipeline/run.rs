@@ -202,6 +202,7 @@ fn run_in(plan: &Plan, options: &RunOptions) -> Result<RunResults> {
         // outputs are on the flow grid (the image split flow.refine³).
         let t = Instant::now();
         write_flow_outputs(out, &field, &flow_grid(&fluid, &plan.flow), &plan.output)?;
+        crate::fault::reached(crate::fault::Point::Outputs);
         timings.output += t.elapsed().as_secs_f64();
         flows.push((field.permeability, field.summary));
     }

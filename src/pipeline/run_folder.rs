@@ -83,7 +83,7 @@ impl RunFolder {
             .with_context(|| format!("creating the output folder {}", dir.display()))?;
         let lock = lock(dir)?;
         match claim {
-            Claim::Resume => {}
+            Claim::Resume => remove_interrupted_writes(dir, 0)?,
             Claim::New => {
                 let held = contents(dir)?;
                 if !held.is_empty() {
@@ -238,12 +238,39 @@ fn shown_list(names: &[String]) -> String {
     s
 }
 
+/// The temp file of an atomic write (`output::write_atomic`) that was interrupted.
+fn interrupted_write(name: &str) -> bool {
+    name.starts_with(".poretrap-") && name.ends_with(".tmp")
+}
+
+/// Removes the temp files of interrupted atomic writes (a run killed while writing) from `dir`
+/// and its output folders, before a resume writes those files anew; other files stay.
+fn remove_interrupted_writes(dir: &Path, depth: usize) -> Result<()> {
+    for name in contents(dir)? {
+        let path = dir.join(&name);
+        if interrupted_write(&name) && path.is_file() {
+            std::fs::remove_file(&path).with_context(|| {
+                format!(
+                    "--resume: removing the interrupted write {}",
+                    path.display()
+                )
+            })?;
+        } else if path.is_dir()
+            && !path.is_symlink()
+            && depth < 3
+            && (depth > 0 || RUN_OUTPUTS.contains(&name.as_str()))
+        {
+            remove_interrupted_writes(&path, depth + 1)?;
+        }
+    }
+    Ok(())
+}
+
 /// Removes poretrap's outputs ([`RUN_OUTPUTS`], and temp files of an interrupted atomic write)
 /// from `dir`; anything else stays.
 fn clear_outputs(dir: &Path) -> Result<()> {
     for name in contents(dir)? {
-        let ours = RUN_OUTPUTS.contains(&name.as_str())
-            || (name.starts_with(".poretrap-") && name.ends_with(".tmp"));
+        let ours = RUN_OUTPUTS.contains(&name.as_str()) || interrupted_write(&name);
         if !ours {
             continue;
         }

@@ -280,8 +280,10 @@ impl ProcessBuilder {
             Err(e) => return Err(self.error(Failure::Spawn(e), tail)),
         };
         // The child leads its own group (process_group(0)), so its pid is the group id.
+        let pgid = child.id().map(|p| p as libc::pid_t);
         let group = GroupGuard {
-            pgid: child.id().map(|p| p as libc::pid_t),
+            pgid,
+            _listed: pgid.map(super::orphan::register),
         };
 
         let (tx, mut rx) = mpsc::channel::<std::io::Result<String>>(1024);
@@ -435,6 +437,7 @@ async fn forward_lines<R: AsyncRead + Unpin>(r: R, tx: mpsc::Sender<std::io::Res
 /// Kills the child's process group when dropped (a cancelled future, a panic) unless disarmed.
 struct GroupGuard {
     pgid: Option<libc::pid_t>,
+    _listed: Option<super::orphan::Registered>,
 }
 
 impl GroupGuard {

@@ -187,21 +187,25 @@ fn a_missing_library_says_what_to_install() {
     assert!(dir.path().join("in.liggghts").is_file());
 }
 
+/// LIGGGHTS on the fluid box in still fluid, no injection.
+fn still_box(setup: &LiggghtsSetup) -> LiggghtsParticles {
+    LiggghtsParticles::new(
+        DemParams::default(),
+        &fluid_box(),
+        &Uniform([0.0; 3]),
+        None,
+        setup,
+    )
+    .unwrap()
+}
+
 #[test]
 fn a_liggghts_error_shows_the_command_and_the_screen_tail_and_keeps_the_case() {
     if !have_liggghts() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let mask = fluid_box();
-    let mut lg = LiggghtsParticles::new(
-        DemParams::default(),
-        &mask,
-        &Uniform([0.0; 3]),
-        None,
-        &setup(dir.path()),
-    )
-    .unwrap();
+    let mut lg = still_box(&setup(dir.path()));
     let err = lg.command("fix broken all no/such/style").unwrap_err();
     let msg = err.to_string();
     println!("{msg}");
@@ -225,18 +229,10 @@ fn a_request_past_its_time_limit_is_stopped_and_named() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let mask = fluid_box();
-    let mut lg = LiggghtsParticles::new(
-        DemParams::default(),
-        &mask,
-        &Uniform([0.0; 3]),
-        None,
-        &LiggghtsSetup {
-            step_time_limit: Some(std::time::Duration::from_secs(1)),
-            ..setup(dir.path())
-        },
-    )
-    .unwrap();
+    let mut lg = still_box(&LiggghtsSetup {
+        step_time_limit: Some(std::time::Duration::from_secs(1)),
+        ..setup(dir.path())
+    });
     lg.add_particle([25e-6, 50e-6, 150e-6], [0.0; 3], 10e-6)
         .unwrap();
     let start = std::time::Instant::now();

@@ -1,7 +1,8 @@
-//! Checkpoints: a coupled native run killed mid-coupling (SIGKILL after a checkpoint with warm
-//! flow re-solves behind it; SIGTERM, which checkpoints and stops cleanly) and resumed with
-//! `poretrap run --resume` ends with the same bytes as an uninterrupted run: events.csv, the
-//! interval table, the flow field and results.json (less timings).
+//! Checkpoints: a coupled native run interrupted mid-coupling (SIGTERM from outside, which
+//! checkpoints and stops cleanly; SIGKILL, SIGTERM and SIGINT at chosen points through
+//! `PORETRAP_FAULT`) and resumed with `poretrap run --resume` ends with the same bytes as an
+//! uninterrupted run: every file of the run folder but the timing fields and files listed in
+//! [`TIMING_FILES`] and [`TIMED_TABLES`].
 
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -104,26 +105,84 @@ fn particle_series(out: &Path) -> Vec<String> {
     files
 }
 
+/// Every file under `dir`, relative, sorted.
+fn files_under(dir: &Path) -> Vec<String> {
+    fn walk(root: &Path, dir: &Path, out: &mut Vec<String>) {
+        for e in std::fs::read_dir(dir).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                out.push(p.strip_prefix(root).unwrap().to_string_lossy().into_owned());
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(dir, dir, &mut out);
+    out.sort();
+    out
+}
+
+/// What legitimately differs between an interrupted-and-resumed run and an uninterrupted one:
+/// results.json's timing fields (compared without them), the wall-time columns of the flow
+/// tables (compared without them), and the files that describe the process rather than the
+/// result: status.json (pid, start and update times), provenance.json (command, wall time,
+/// `resumed`), .poretrap.lock (the pid).
+const TIMING_FILES: [&str; 3] = ["status.json", "provenance.json", ".poretrap.lock"];
+
+/// Tables with a wall-time column, by file and column name: compared without it.
+const TIMED_TABLES: [(&str, &str); 2] = [
+    ("tables/flow_solves_x.csv", "time_s"),
+    ("tables/flow_convergence_x.csv", "elapsed_s"),
+];
+
+/// A CSV table without its `column`.
+fn without_column(text: &str, column: &str) -> Vec<Vec<String>> {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let drop = header.iter().position(|h| *h == column);
+    assert!(drop.is_some(), "no column {column} in {header:?}");
+    std::iter::once(header.join(","))
+        .chain(lines.map(str::to_string))
+        .map(|l| {
+            l.split(',')
+                .enumerate()
+                .filter(|(i, _)| Some(*i) != drop)
+                .map(|(_, c)| c.to_string())
+                .collect()
+        })
+        .collect()
+}
+
 fn assert_same_outputs(reference: &Path, resumed: &Path) {
     let series = particle_series(reference);
-    assert_eq!(
-        series,
-        particle_series(resumed),
-        "the particle series' files"
-    );
     let pvd = std::fs::read_to_string(reference.join("vtk/particles.pvd")).unwrap();
     assert_eq!(pvd.matches("<DataSet ").count(), series.len() - 1, "{pvd}");
-    let fixed = ["events.csv", "tables/intervals.csv", "vtk/flow_x.vti"];
-    for f in fixed.iter().map(|f| f.to_string()).chain(series) {
-        let a = std::fs::read(reference.join(&f)).unwrap();
-        let b = std::fs::read(resumed.join(&f)).unwrap();
-        assert!(
-            a == b,
-            "{f} differs after resuming ({} vs {} bytes)",
-            a.len(),
-            b.len()
-        );
+    let files = files_under(reference);
+    assert_eq!(files, files_under(resumed), "the run folder's files");
+    let mut differ = Vec::new();
+    for f in &files {
+        if f == "results.json" || TIMING_FILES.contains(&f.as_str()) {
+            continue;
+        }
+        let a = std::fs::read(reference.join(f)).unwrap();
+        let b = std::fs::read(resumed.join(f)).unwrap();
+        if let Some((_, column)) = TIMED_TABLES.iter().find(|(t, _)| *t == f.as_str()) {
+            let (a, b) = (String::from_utf8_lossy(&a), String::from_utf8_lossy(&b));
+            if without_column(&a, column) != without_column(&b, column) {
+                differ.push(format!("{f} (other than its {column} column)"));
+            }
+            continue;
+        }
+        if a != b {
+            differ.push(format!("{f} ({} vs {} bytes)", a.len(), b.len()));
+        }
     }
+    assert!(
+        differ.is_empty(),
+        "differ after resuming: {}",
+        differ.join(", ")
+    );
     assert_eq!(
         results_without_timings(reference),
         results_without_timings(resumed)
@@ -157,18 +216,15 @@ fn killed_and_terminated_runs_resume_to_bit_identical_results() {
         "the scene should re-solve the flow, got {solves}"
     );
     assert!(!reference.join("checkpoints").exists());
-
-    // SIGKILL after a checkpoint that has two warm re-solves behind it.
-    let killed = d.join("killed");
-    let mut child = spawn(d, "killed");
-    let seen = wait_for_checkpoint(&mut child, &killed, 3);
-    child.kill().unwrap();
-    child.wait().unwrap();
-    assert!(!killed.join("results.json").exists(), "killed too late");
-    let note = resume(d, &killed);
-    assert!(note.contains("resuming from"), "{note}");
-    println!("SIGKILL at {seen}");
-    assert_same_outputs(&reference, &killed);
+    // --force clears what is listed as poretrap's: every output of a particle run must be
+    for e in std::fs::read_dir(&reference).unwrap().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        use poretrap::pipeline::run_folder::{LOCK_FILE, RUN_OUTPUTS};
+        assert!(
+            name == LOCK_FILE || RUN_OUTPUTS.contains(&name.as_str()),
+            "{name} is written by a run but not in RUN_OUTPUTS"
+        );
+    }
 
     // A damaged checkpoint (twenty scattered byte flips) is refused by its checksum, with the
     // file named, before any of it is decoded (it once panicked in the velocity sampler).
@@ -217,53 +273,59 @@ fn killed_and_terminated_runs_resume_to_bit_identical_results() {
 
     // A fault injected at a chosen point (PORETRAP_FAULT, `src/fault.rs`): SIGKILL or SIGTERM
     // during a flow re-solve, during the DEM, inside an atomic write (temp file written, not
-    // yet renamed) and while the final outputs are written. Every one resumes to the same bytes.
-    for point in ["flow_solve:2", "dem:30", "write:100", "outputs:1"] {
-        for signal in ["KILL", "TERM"] {
-            let name = format!("{}_{signal}", point.replace(':', "_"));
-            let out = d.join(&name);
-            let o = Command::new(env!("CARGO_BIN_EXE_poretrap"))
-                .args(["--quiet", "run", "m.yaml", "--out", &name])
-                .args(["--checkpoint-every", "0"])
-                .env("PORETRAP_FAULT", format!("{point}:{signal}"))
-                .current_dir(d)
-                .output()
-                .unwrap();
-            let stderr = String::from_utf8_lossy(&o.stderr);
-            use std::os::unix::process::ExitStatusExt;
-            match (signal, point) {
-                ("KILL", _) => {
-                    assert_eq!(o.status.signal(), Some(libc::SIGKILL), "{name}: {stderr}")
-                }
-                // after the last interval there is no boundary left to stop at: the run ends
-                ("TERM", "outputs:1") => {
-                    assert!(o.status.success(), "{name}: {stderr}");
-                    assert_same_outputs(&reference, &out);
-                    continue;
-                }
-                _ => {
-                    assert_eq!(o.status.code(), Some(75), "{name}: {stderr}");
-                    assert!(
-                        stderr.contains("stopped on request (SIGTERM) after coupling interval "),
-                        "{name}: {stderr}"
-                    );
-                }
+    // yet renamed) and while the final outputs are written (and SIGINT, Ctrl-C, once: it is
+    // handled as SIGTERM). Every one resumes to the same bytes.
+    let faults = ["flow_solve:2", "dem:30", "write:100", "outputs:1"]
+        .into_iter()
+        .flat_map(|p| [(p, "KILL"), (p, "TERM")])
+        .chain([("dem:30", "INT")]);
+    for (point, signal) in faults {
+        let name = format!("{}_{signal}", point.replace(':', "_"));
+        let out = d.join(&name);
+        let o = Command::new(env!("CARGO_BIN_EXE_poretrap"))
+            .args(["--quiet", "run", "m.yaml", "--out", &name])
+            .args(["--checkpoint-every", "0"])
+            .env("PORETRAP_FAULT", format!("{point}:{signal}"))
+            .current_dir(d)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        use std::os::unix::process::ExitStatusExt;
+        match (signal, point) {
+            ("KILL", _) => {
+                assert_eq!(o.status.signal(), Some(libc::SIGKILL), "{name}: {stderr}")
             }
-            assert!(!out.join("results.json").exists(), "{name}: results.json");
-            let status = std::fs::read_to_string(out.join("status.json")).unwrap();
-            let state = if signal == "KILL" {
-                "running"
-            } else {
-                "stopped"
-            };
-            assert!(
-                status.contains(&format!("\"state\": \"{state}\"")),
-                "{name}: {status}"
-            );
-            resume(d, &out);
-            assert_same_outputs(&reference, &out);
-            println!("{name}: resumed to the same outputs");
+            // after the last interval there is no boundary left to stop at: the run ends
+            ("TERM", "outputs:1") => {
+                assert!(o.status.success(), "{name}: {stderr}");
+                assert_same_outputs(&reference, &out);
+                continue;
+            }
+            _ => {
+                assert_eq!(o.status.code(), Some(75), "{name}: {stderr}");
+                assert!(
+                    stderr.contains(&format!(
+                        "stopped on request (SIG{signal}) after coupling interval "
+                    )),
+                    "{name}: {stderr}"
+                );
+            }
         }
+        assert!(!out.join("results.json").exists(), "{name}: results.json");
+        let status = std::fs::read_to_string(out.join("status.json")).unwrap();
+        let state = if signal == "KILL" {
+            "running"
+        } else {
+            "stopped"
+        };
+        assert!(
+            status.contains(&format!("\"state\": \"{state}\"")),
+            "{name}: {status}"
+        );
+        let note = resume(d, &out);
+        assert!(note.contains("resuming from"), "{name}: {note}");
+        assert_same_outputs(&reference, &out);
+        println!("{name}: resumed to the same outputs");
     }
 
     // A finished run has nothing to resume.

@@ -32,6 +32,15 @@ fn a_run_folder_is_new_forced_or_resumed_and_a_failure_leaves_no_result() {
     let o = poretrap(d, &["run", "m.yaml", "--out", "o"]);
     assert!(o.ok(), "{}", o.log());
     assert_eq!(status(&d.join("o"))["state"], "finished");
+    // --force clears what is listed as poretrap's: every output of a flow run must be
+    for e in std::fs::read_dir(d.join("o")).unwrap().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        use poretrap::pipeline::run_folder::{LOCK_FILE, RUN_OUTPUTS};
+        assert!(
+            name == LOCK_FILE || RUN_OUTPUTS.contains(&name.as_str()),
+            "{name} is written by a run but not in RUN_OUTPUTS"
+        );
+    }
 
     // The same folder again: refused, nothing touched.
     let before = std::fs::read(d.join("o/results.json")).unwrap();

@@ -14,8 +14,8 @@ use anyhow::{bail, Context, Result};
 
 const MAGIC: &str = "poretrap-checkpoint";
 /// Bumped whenever the layout changes; older checkpoints are refused by name. 3: the SHA-256
-/// trailer and the particle frames' series.
-pub const FORMAT_VERSION: u64 = 3;
+/// trailer and the particle frames' series; 4: the flow solves' records.
+pub const FORMAT_VERSION: u64 = 4;
 /// Bytes of the SHA-256 trailer.
 const DIGEST_BYTES: usize = 32;
 
@@ -296,7 +296,7 @@ mod tests {
         e.u64(9);
         assert_eq!(
             read_header(&e.bytes).unwrap_err().to_string(),
-            "checkpoint format 9; this poretrap reads format 3 (resume with the poretrap that wrote it)"
+            "checkpoint format 9; this poretrap reads format 4 (resume with the poretrap that wrote it)"
         );
         let mut e = Enc::new();
         e.str(MAGIC);

@@ -3,7 +3,7 @@
 
 use super::bytes::{Dec, Enc};
 use super::native_state::{
-    decode_field, decode_injector, decode_particles, encode_field, encode_injector,
+    check_mass, decode_field, decode_injector, decode_particles, encode_field, encode_injector,
     encode_particles,
 };
 use super::{
@@ -54,7 +54,8 @@ pub struct NativeFlow {
     clean: Option<FluidField>,
     /// Iterations of every solve so far (kept in checkpoints).
     pub iterations: Vec<usize>,
-    /// This process's solves (a resumed run: since the resume), with their wall time.
+    /// Every solve of the run (a resumed run: the interrupted run's, restored from the
+    /// checkpoint, then its own), with their wall time.
     pub solves: Vec<FlowSolveRecord>,
 }
 
@@ -142,8 +143,16 @@ impl FlowSolver for NativeFlow {
             .as_ref()
             .context("checkpoint: the flow has not been solved yet")?;
         out.tag("native-flow");
-        out.usize(self.iterations.len());
-        self.iterations.iter().for_each(|&n| out.usize(n));
+        // every solve's record, so that a resumed run's tables/flow_solves_<axis>.csv goes on
+        // from where the interrupted one stopped
+        out.usize(self.solves.len());
+        for s in &self.solves {
+            out.u8(u8::from(s.warm_start));
+            out.u64(s.iterations);
+            out.f64(s.permeability);
+            out.usize(s.cells);
+            out.f64(s.time_s);
+        }
         encode_field(out, field);
         Ok(())
     }
@@ -151,20 +160,33 @@ impl FlowSolver for NativeFlow {
     fn restore_state(&mut self, input: &mut Dec) -> Result<Box<dyn SolvedFlow>> {
         input.tag("native-flow")?;
         let n = input.usize("flow solve count")?;
-        self.iterations = (0..n)
-            .map(|_| input.usize("solver iterations"))
-            .collect::<Result<_, _>>()?;
+        let mut solves = Vec::with_capacity(n.min(1 << 16));
+        for _ in 0..n {
+            solves.push(FlowSolveRecord {
+                warm_start: input.u8("warm start")? != 0,
+                iterations: input.u64("solver iterations")?,
+                permeability: input.f64("permeability")?,
+                cells: input.usize("fluid cells")?,
+                time_s: input.f64("solve time")?,
+                case_dir: None,
+            });
+        }
+        // the clean flow this process solved before the restore is the record's first solve
+        self.iterations = solves.iter().map(|s| s.iterations as usize).collect();
+        self.solves = solves;
         let field = decode_field(input)?;
         // the clean flow is solved afresh before a restore: the saved field must be on its grid
-        if let Some(clean) = &self.last {
-            if field.dims != clean.dims {
-                bail!(
-                    "checkpoint: the saved flow is on a {:?} voxel grid, this run's on {:?}",
-                    field.dims,
-                    clean.dims
-                );
-            }
+        let Some(clean) = &self.last else {
+            bail!("checkpoint: the clean flow is solved before a restore (the saved flow's grid is checked against it)");
+        };
+        if field.dims != clean.dims {
+            bail!(
+                "checkpoint: the saved flow is on a {:?} voxel grid, this run's on {:?}",
+                field.dims,
+                clean.dims
+            );
         }
+        check_mass(&field)?;
         if field.axis != self.params.axis {
             bail!(
                 "checkpoint: the saved flow is along {}, this run along {}",

@@ -209,8 +209,9 @@ pub const MAX_RELATIVE_DIVERGENCE: f64 = 1e-2;
 
 /// What [`crate::native::stokes::VelocitySampler`] relies on: a grid of at most `u32::MAX`
 /// voxels, fluid cells inside it, one face velocity per cell and component,
-/// one pressure per cell, outlet cells inside the grid with one velocity each; and what a
-/// solved field is: finite values, mass conserved in every cell.
+/// one pressure per cell, outlet cells inside the grid with one velocity each, finite values.
+/// Mass conservation ([`check_mass`]) is checked once the grid is known to be the run's: the
+/// check samples the field on its grid.
 fn check_field(f: &FluidField) -> Result<(), DecodeError> {
     let bad = |what, detail: String| DecodeError::Inconsistent { what, detail };
     let voxels = crate::geom::checked_volume(f.dims)
@@ -261,6 +262,14 @@ fn check_field(f: &FluidField) -> Result<(), DecodeError> {
             return Err(bad(what, format!("value {n} is {v}")));
         }
     }
+    Ok(())
+}
+
+/// A restored field is a solved one: mass conserved in every cell to
+/// [`MAX_RELATIVE_DIVERGENCE`] of the largest face flux. Call after [`decode_field`] and after
+/// the field's grid was found to be the run's (it allocates on that grid).
+pub fn check_mass(f: &FluidField) -> Result<(), DecodeError> {
+    let bad = |what, detail: String| DecodeError::Inconsistent { what, detail };
     let umax = f.face_velocity[..]
         .iter()
         .chain([&f.outlet_velocity])
@@ -455,6 +464,15 @@ mod tests {
         );
     }
 
+    /// Why `field`, saved and read back, is refused by decoding, if it is.
+    fn refusal_of_decoded(field: &FluidField) -> Option<String> {
+        let mut e = Enc::new();
+        encode_field(&mut e, field);
+        decode_field(&mut Dec::new(&e.bytes))
+            .err()
+            .map(|e| e.to_string())
+    }
+
     /// Why `field`, saved and read back, is refused.
     fn refusal(field: &FluidField) -> String {
         let mut e = Enc::new();
@@ -503,7 +521,11 @@ mod tests {
             .position(|&l| l == 4 + 8 * (2 + 5 * 2))
             .unwrap();
         bent.face_velocity[0][n] *= 2.0;
-        let msg = refusal(&bent);
+        assert!(
+            refusal_of_decoded(&bent).is_none(),
+            "decoding checks the structure only"
+        );
+        let msg = check_mass(&bent).unwrap_err().to_string();
         assert!(
             msg.starts_with("inconsistent flow field: cell ")
                 && msg

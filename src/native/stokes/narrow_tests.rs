@@ -148,15 +148,55 @@ fn plane_channels_with_walls_inside_the_voxels() {
 #[test]
 fn circular_tubes_on_their_surface() {
     for r in [2.0f64, 2.5, 3.0, 4.0, 5.0, 6.0] {
-        let n = 2 * r.ceil() as usize + 4;
-        let c = n as f64 / 2.0;
-        let mask = exact_surface([2, n, n], |p| {
-            r - ((p[1] - c).powi(2) + (p[2] - c).powi(2)).sqrt()
-        });
-        let exact = std::f64::consts::PI * r.powi(4) / 8.0;
-        let err = conductance(&mask, WallClosure::LocalDuct) / exact - 1.0;
-        let lin = conductance(&mask, WallClosure::Linear) / exact - 1.0;
+        let err = tube_error(r, WallClosure::LocalDuct);
+        let lin = tube_error(r, WallClosure::Linear);
         eprintln!("tube {r}: sub-voxel local duct {err:+.4}, linear {lin:+.4}");
         assert!(err.abs() < 0.05, "tube {r}: {err}");
+    }
+}
+
+/// Relative error of k of a circular tube of radius `r` voxels on its own surface, against
+/// Poiseuille's π R⁴ / 8.
+fn tube_error(r: f64, closure: WallClosure) -> f64 {
+    let n = 2 * r.ceil() as usize + 4;
+    let c = n as f64 / 2.0;
+    let mask = exact_surface([2, n, n], |p| {
+        r - ((p[1] - c).powi(2) + (p[2] - c).powi(2)).sqrt()
+    });
+    conductance(&mask, closure) / (std::f64::consts::PI * r.powi(4) / 8.0) - 1.0
+}
+
+/// Measurement, not an assertion (BENCHMARKS.md, "Where refine 1 goes wrong"): straight narrow
+/// throats on their own surface at one cell per voxel against Poiseuille (tubes) and the exact
+/// square duct (C = 0.0351443). Run with
+/// `cargo test --release --lib narrow_surface_throats -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn narrow_surface_throats() {
+    for r in [0.75f64, 1.0, 1.25, 1.5, 1.75, 2.0, 3.0] {
+        let err = tube_error(r, WallClosure::LocalDuct);
+        eprintln!("tube R {r}: {err:+.4}");
+    }
+    // (side, how far inside the first voxel the walls are)
+    let ducts = [
+        (1.0f64, 0.0),
+        (1.5, 0.25),
+        (2.0, 0.0),
+        (2.0, 0.3),
+        (2.5, 0.1),
+        (3.0, 0.0),
+        (3.0, 0.4),
+        (4.0, 0.2),
+    ];
+    for (s, inside) in ducts {
+        let n = s.ceil() as usize + 4;
+        let lo = 2.0 + inside;
+        let hi = lo + s;
+        let mask = exact_surface([2, n, n], |p| {
+            (p[1] - lo).min(hi - p[1]).min(p[2] - lo).min(hi - p[2])
+        });
+        let exact = 0.0351443 * s.powi(4);
+        let err = conductance(&mask, WallClosure::LocalDuct) / exact - 1.0;
+        eprintln!("square duct {s} (walls {inside} inside): {err:+.4}");
     }
 }

@@ -135,6 +135,12 @@ impl<'a> Dec<'a> {
         let v = self.u64(what)?;
         usize::try_from(v).map_err(|_| DecodeError::BadValue { what, value: v })
     }
+    /// The count of a list whose elements are encoded in at least `elem` bytes each: refused
+    /// (as truncated) when the bytes left cannot hold that many, so that a damaged count never
+    /// allocates more than the input's size.
+    pub fn count(&mut self, elem: usize, what: &'static str) -> Result<usize, DecodeError> {
+        self.len(elem, what)
+    }
     /// A length that must fit in the bytes left (each element at least `elem` bytes).
     fn len(&mut self, elem: usize, what: &'static str) -> Result<usize, DecodeError> {
         let n = self.usize(what)?;

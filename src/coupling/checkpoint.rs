@@ -182,15 +182,17 @@ fn decode_state(d: &mut Dec) -> Result<LoopState, DecodeError> {
     let time = d.f64("time")?;
     let painted_volume = d.f64("painted volume")?;
     let painted_voxels = d.usize("painted voxels")?;
-    let n = d.usize("painted spheres")?;
-    let mut painted = Vec::with_capacity(n.min(1 << 20));
+    // centre (24 bytes) and radius (8)
+    let n = d.count(32, "painted spheres")?;
+    let mut painted = Vec::with_capacity(n);
     for _ in 0..n {
         painted.push((d.v3("painted centre")?, d.f64("painted radius")?));
     }
     let flow_solves = d.usize("flow solves")?;
     let clogged_at = d.opt_f64("clogging time")?;
-    let n = d.usize("event count")?;
-    let mut events = Vec::with_capacity(n.min(1 << 20));
+    // id, kind, time, position, diameter: 8 + 1 + 8 + 24 + 8 bytes
+    let n = d.count(49, "event count")?;
+    let mut events = Vec::with_capacity(n);
     for _ in 0..n {
         let id = d.u64("event id")?;
         let kind = match d.u8("event kind")? {
@@ -207,8 +209,9 @@ fn decode_state(d: &mut Dec) -> Result<LoopState, DecodeError> {
             diameter: d.f64("event diameter")?,
         });
     }
-    let n = d.usize("interval count")?;
-    let mut intervals = Vec::with_capacity(n.min(1 << 20));
+    // nine 8-byte values
+    let n = d.count(72, "interval count")?;
+    let mut intervals = Vec::with_capacity(n);
     for _ in 0..n {
         let time_s = d.f64("interval time")?;
         let pore_volumes = d.f64("pore volumes")?;

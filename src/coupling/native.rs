@@ -159,8 +159,9 @@ impl FlowSolver for NativeFlow {
 
     fn restore_state(&mut self, input: &mut Dec) -> Result<Box<dyn SolvedFlow>> {
         input.tag("native-flow")?;
-        let n = input.usize("flow solve count")?;
-        let mut solves = Vec::with_capacity(n.min(1 << 16));
+        // warm start (1 byte) and four 8-byte values
+        let n = input.count(33, "flow solve count")?;
+        let mut solves = Vec::with_capacity(n);
         for _ in 0..n {
             solves.push(FlowSolveRecord {
                 warm_start: input.u8("warm start")? != 0,

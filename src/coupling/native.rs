@@ -52,8 +52,6 @@ pub struct NativeFlow {
     last: Option<FluidField>,
     /// The first solve's field: the clean bed (results.json's k and vtk/flow are of it).
     clean: Option<FluidField>,
-    /// Iterations of every solve so far (kept in checkpoints).
-    pub iterations: Vec<usize>,
     /// Every solve of the run (a resumed run: the interrupted run's, restored from the
     /// checkpoint, then its own), with their wall time.
     pub solves: Vec<FlowSolveRecord>,
@@ -66,7 +64,6 @@ impl NativeFlow {
             darcy_velocity,
             last: None,
             clean: None,
-            iterations: Vec::new(),
             solves: Vec::new(),
         }
     }
@@ -120,7 +117,6 @@ impl FlowSolver for NativeFlow {
                 field.iterations
             );
         }
-        self.iterations.push(field.iterations);
         self.solves.push(FlowSolveRecord {
             warm_start: self.last.is_some(),
             iterations: field.iterations as u64,
@@ -173,7 +169,6 @@ impl FlowSolver for NativeFlow {
             });
         }
         // the clean flow this process solved before the restore is the record's first solve
-        self.iterations = solves.iter().map(|s| s.iterations as usize).collect();
         self.solves = solves;
         let field = decode_field(input)?;
         // the clean flow is solved afresh before a restore: the saved field must be on its grid

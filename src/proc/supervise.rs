@@ -1,6 +1,6 @@
 //! One supervised external process under tokio: shown command line, working directory, a log
 //! file per step, a timeout, progress read line by line, and the whole process group stopped
-//! (SIGTERM, a grace period, then SIGKILL) on timeout, cancellation, Ctrl-C or a dropped future.
+//! (SIGTERM, a grace period, then SIGKILL) on timeout, cancellation or a dropped future.
 
 use std::ffi::{OsStr, OsString};
 use std::fmt;
@@ -39,7 +39,7 @@ pub enum LineAction {
     Signal(i32),
 }
 
-/// A cancellation flag shared by every step of a run; Ctrl-C can be wired to it.
+/// A cancellation flag shared by every step of a run.
 #[derive(Clone, Debug)]
 pub struct Cancel {
     rx: watch::Receiver<bool>,
@@ -59,18 +59,6 @@ impl Cancel {
             rx,
             tx: std::sync::Arc::new(tx),
         }
-    }
-
-    /// A flag that is raised when the user presses Ctrl-C (needs a running tokio runtime).
-    pub fn on_ctrl_c() -> Self {
-        let cancel = Self::new();
-        let c = cancel.clone();
-        tokio::spawn(async move {
-            if tokio::signal::ctrl_c().await.is_ok() {
-                c.cancel();
-            }
-        });
-        cancel
     }
 
     pub fn cancel(&self) {

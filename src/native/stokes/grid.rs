@@ -16,6 +16,7 @@
 //! `d` is the same-component face of `nbr[d]`; it couples iff that face is an unknown.
 
 use super::error::StokesError;
+use super::section::{Section, MAX_SPAN};
 use super::surface::SurfaceLinks;
 use super::wall_closure::{plane_wall_coefficient, DuctFactors, Run, MAX_RUN};
 use super::{Drive, Sides, StokesParams, WallClosure};
@@ -381,12 +382,20 @@ impl Grid {
             .as_deref()
             .map(|levels| SurfaceLinks::new(levels, dims, periodic));
         let cell_coord = |i: usize| coord[i].map(usize::from);
+        let cell_at = |p: [isize; 3]| -> Option<usize> {
+            if (0..3).any(|t| p[t] < 0 || p[t] >= ext[t] as isize) {
+                return None;
+            }
+            let q = at(p.map(|v| v as usize));
+            (q != NONE).then_some(q as usize)
+        };
         let closure = Closure {
             nbr: &nbr,
             m: &m,
             walls2: &walls2,
             surface: surface.as_ref(),
             coord: &cell_coord,
+            cell_at: &cell_at,
         };
         let mut wall_extra = match params.wall_closure {
             WallClosure::Linear => closure.linear(),
@@ -435,6 +444,8 @@ struct Closure<'a> {
     walls2: &'a [[[u8; 4]; 3]],
     surface: Option<&'a SurfaceLinks<'a>>,
     coord: &'a dyn Fn(usize) -> [usize; 3],
+    /// The cell at image coordinates (of the extended grid; `None` outside it or in the solid).
+    cell_at: &'a dyn Fn([isize; 3]) -> Option<usize>,
 }
 
 impl Closure<'_> {
@@ -615,11 +626,149 @@ impl Closure<'_> {
                         };
                     }
                 }
-                extra[i][c] = self.weight(i, c) * coeff as f32 - 0.5 * w2 as f32;
+                extra[i][c] = self.weight(i, c) * coeff as f32;
+            }
+            if let Some(surface) = self.surface {
+                self.calibrate_sections(surface, c, &mut extra);
+                for (i, e) in extra.iter_mut().enumerate() {
+                    let w2 = walls2[i][c][0];
+                    if w2 != 0 && m[i] & active_bit(c) != 0 {
+                        e[c] -= 0.5 * w2 as f32;
+                    }
+                }
             }
         }
         extra
     }
+
+    /// Scales the in-plane wall coefficients of every confined section of component `c` (the
+    /// faces of one slice linked through their transverse neighbours, closed by walls the
+    /// surface crosses, at most `MAX_SPAN` cells across) by the factor that gives the section
+    /// the flux of its own cross-section (`section.rs`). `extra` holds the weighted in-plane
+    /// wall coefficients, before the staircase's part is taken off.
+    fn calibrate_sections(&self, surface: &SurfaceLinks, c: usize, extra: &mut [[f32; 3]]) {
+        let (nbr, m, walls2) = (self.nbr, self.m, self.walls2);
+        let n = m.len();
+        let face = |q: u32| q != NONE && m[q as usize] & active_bit(c) != 0;
+        let [t1, t2] = match c {
+            0 => [1, 2],
+            1 => [0, 2],
+            _ => [0, 1],
+        };
+        let slots = [2 * t1, 2 * t1 + 1, 2 * t2, 2 * t2 + 1];
+        let mut seen = vec![false; n];
+        let mut members: Vec<usize> = Vec::new();
+        let mut stack: Vec<usize> = Vec::new();
+        let mut batch: Vec<(Vec<usize>, Section)> = Vec::with_capacity(BATCH);
+        for start in 0..n {
+            if seen[start] || !face(start as u32) {
+                continue;
+            }
+            members.clear();
+            seen[start] = true;
+            stack.push(start);
+            let weight = self.weight(start, c);
+            let mut confined = true;
+            while let Some(f) = stack.pop() {
+                let cf = (self.coord)(f);
+                if confined {
+                    members.push(f);
+                    confined = members.len() <= MAX_SPAN * MAX_SPAN && self.weight(f, c) == weight;
+                }
+                for d in slots {
+                    let q = nbr[f][d];
+                    if face(q) {
+                        if !seen[q as usize] {
+                            seen[q as usize] = true;
+                            stack.push(q as usize);
+                        }
+                        // a link that wraps around a periodic side is not the plane's
+                        let t = d / 2;
+                        let step = if d % 2 == 1 { 1 } else { -1 };
+                        let cq = (self.coord)(q as usize);
+                        confined &= cq[t] as isize - cf[t] as isize == step;
+                    } else {
+                        // a wall link (where the surface does not cross it, the fine
+                        // cross-section shows whether the pore goes on: see `fine_flux`)
+                        confined &= walls2[f][c][1] & (1 << d) != 0;
+                    }
+                }
+            }
+            if !confined {
+                continue;
+            }
+            let coords: Vec<[usize; 3]> = members.iter().map(|&f| (self.coord)(f)).collect();
+            let lo = [t1, t2].map(|t| coords.iter().map(|p| p[t]).min().unwrap_or(0));
+            let hi = [t1, t2].map(|t| coords.iter().map(|p| p[t]).max().unwrap_or(0));
+            if hi[0] - lo[0] >= MAX_SPAN || hi[1] - lo[1] >= MAX_SPAN {
+                continue;
+            }
+            let nodes = [hi[0] - lo[0] + 5, hi[1] - lo[1] + 5];
+            let slice = coords[0][c] as isize;
+            let levels = (0..surface.fields())
+                .map(|field| {
+                    let mut v = Vec::with_capacity(nodes[0] * nodes[1]);
+                    for a in 0..nodes[0] {
+                        for b in 0..nodes[1] {
+                            let mut cc = [0isize; 3];
+                            cc[c] = slice;
+                            cc[t1] = lo[0] as isize - 2 + a as isize;
+                            cc[t2] = lo[1] as isize - 2 + b as isize;
+                            v.push(surface.face_level(field, cc, c));
+                        }
+                    }
+                    v
+                })
+                .collect();
+            let mut other_faces = vec![false; nodes[0] * nodes[1]];
+            for a in 0..nodes[0] {
+                for b in 0..nodes[1] {
+                    let mut cc = [0isize; 3];
+                    cc[c] = slice;
+                    cc[t1] = lo[0] as isize - 2 + a as isize;
+                    cc[t2] = lo[1] as isize - 2 + b as isize;
+                    other_faces[a * nodes[1] + b] =
+                        (self.cell_at)(cc).is_some_and(|q| face(q as u32) && !members.contains(&q));
+                }
+            }
+            let section = Section {
+                nodes,
+                levels,
+                other_faces,
+                faces: coords
+                    .iter()
+                    .map(|p| [p[t1] - lo[0] + 2, p[t2] - lo[1] + 2])
+                    .collect(),
+                coeff: members
+                    .iter()
+                    .map(|&f| f64::from(extra[f][c] / weight))
+                    .collect(),
+            };
+            batch.push((members.clone(), section));
+            if batch.len() == BATCH {
+                apply_scales(&mut batch, c, extra);
+            }
+        }
+        apply_scales(&mut batch, c, extra);
+    }
+}
+
+/// Sections whose fine problems are solved at once, in parallel (each a pure function of its
+/// section: the result does not depend on the thread count).
+const BATCH: usize = 512;
+
+/// Solves the sections of `batch` and scales their faces' wall coefficients of component `c`.
+fn apply_scales(batch: &mut Vec<(Vec<usize>, Section)>, c: usize, extra: &mut [[f32; 3]]) {
+    use rayon::prelude::*;
+    let scales: Vec<Option<f64>> = batch.par_iter().map(|(_, s)| s.scale()).collect();
+    for ((members, _), s) in batch.iter().zip(scales) {
+        if let Some(s) = s {
+            for &f in members {
+                extra[f][c] *= s as f32;
+            }
+        }
+    }
+    batch.clear();
 }
 
 /// A run of faces along one direction as the sub-voxel duct closure needs it.

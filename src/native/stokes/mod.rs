@@ -85,6 +85,7 @@ mod operator;
 mod par;
 mod sampler;
 mod schur;
+mod section;
 mod surface;
 #[cfg(test)]
 mod tests;

@@ -142,16 +142,22 @@ fn plane_channels_with_walls_inside_the_voxels() {
     }
 }
 
-/// Circular tubes of radius 2–6 voxels on their own surface (not the staircase): within 5 %
-/// of Poiseuille's π R⁴ / 8 at one cell per voxel (measured −1.4 % at R = 2, −2.7 % at 2.5,
-/// within 0.6 % from R = 3). The linear closure on the same surface is +11 % at R = 2.
+/// Circular tubes of radius 2–6 voxels on the surface of a level field sampled from the exact
+/// distance (`exact_surface`): within 5 % of Poiseuille's π R⁴ / 8 from R = 3, within 10 % at
+/// R = 2 and 2.5. The solver's geometry is the ½-level set of the *trilinear* interpolant of
+/// that field, which cuts inside the circle between the voxel centres: its own flux is 8.4 /
+/// 5.5 / 3.8 % below the circle at R = 2 / 2.5 / 3 (`section.rs`, fine solve of the cross-section),
+/// and the calibrated sections give −8.4 / −5.5 / −3.7 %; from R = 4 (wider than `MAX_SPAN`)
+/// the sum of plane gaps acts alone (−0.5 / −0.2 / −0.2 % at R = 4 / 5 / 6). The linear
+/// closure on the same surface is +11 % at R = 2.
 #[test]
 fn circular_tubes_on_their_surface() {
     for r in [2.0f64, 2.5, 3.0, 4.0, 5.0, 6.0] {
         let err = tube_error(r, WallClosure::LocalDuct);
         let lin = tube_error(r, WallClosure::Linear);
         eprintln!("tube {r}: sub-voxel local duct {err:+.4}, linear {lin:+.4}");
-        assert!(err.abs() < 0.05, "tube {r}: {err}");
+        let tol = if r < 3.0 { 0.10 } else { 0.05 };
+        assert!(err.abs() < tol, "tube {r}: {err}");
     }
 }
 
@@ -198,5 +204,45 @@ fn narrow_surface_throats() {
         let exact = 0.0351443 * s.powi(4);
         let err = conductance(&mask, WallClosure::LocalDuct) / exact - 1.0;
         eprintln!("square duct {s} (walls {inside} inside): {err:+.4}");
+    }
+}
+
+/// Tubes and square ducts as a segmented image shows them (the voxels whose centres are
+/// inside), on the pipeline's surface of that image (`smoothed_surface`, σ = 0.45): at one
+/// cell per voxel within 2 % of the same surface refined 7× and 9× (Richardson, order 2), where
+/// the sections are wider than `MAX_SPAN` and no calibration acts. Before the sections were
+/// calibrated (`section.rs`) refine 1 was +188 / +32 / +14 / +7.7 % on squares of 1 / 2 / 3 /
+/// 4 voxels and +4.8 / +3.3 % on tubes of radius 2 / 3 (against refine 3 and 5).
+#[test]
+fn voxel_throats_against_their_refined_surface() {
+    use crate::image::smooth::smoothed_surface;
+    let q = |mask: &PoreMask, refine: usize| {
+        let fine = smoothed_surface(mask, refine, 0.45);
+        conductance(&fine, WallClosure::LocalDuct)
+    };
+    let check = |name: String, mask: PoreMask| {
+        let (q1, q7, q9) = (q(&mask, 1), q(&mask, 7), q(&mask, 9));
+        let limit = q9 + (q9 - q7) * 49.0 / 32.0;
+        let err = q1 / limit - 1.0;
+        eprintln!(
+            "{name}: refine 1 {err:+.4}, 7 {:+.4}, 9 {:+.4} against the limit",
+            q7 / limit - 1.0,
+            q9 / limit - 1.0
+        );
+        assert!(err.abs() < 0.02, "{name}: {err}");
+    };
+    for r in [2.0f64, 2.5, 3.0] {
+        let n = 2 * r.ceil() as usize + 4;
+        let c = n as f64 / 2.0;
+        let mask = mask_from([1, n, n], 1.0, |_, j, k| {
+            (j as f64 + 0.5 - c).powi(2) + (k as f64 + 0.5 - c).powi(2) < r * r
+        });
+        check(format!("voxel tube R {r}"), mask);
+    }
+    for s in [1usize, 2, 3, 4] {
+        let mask = mask_from([1, s + 4, s + 4], 1.0, |_, j, k| {
+            (2..2 + s).contains(&j) && (2..2 + s).contains(&k)
+        });
+        check(format!("voxel square {s}"), mask);
     }
 }

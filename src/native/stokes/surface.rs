@@ -50,6 +50,21 @@ impl<'a> SurfaceLinks<'a> {
         f64::from(level[linear(self.dims, q[0], q[1], q[2])])
     }
 
+    /// Number of level fields (the pore is where the largest exceeds ½).
+    pub fn fields(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// Level field `field` in the plane of the `c`-faces of cells `cc` (the face between
+    /// cc − e_c and cc): the mean of its two voxels, as [`SurfaceLinks::theta`] reads it.
+    /// `cc` may lie outside the box (wrapped or mirrored as in `at`).
+    pub fn face_level(&self, field: usize, cc: [isize; 3], c: usize) -> f64 {
+        let mut back = cc;
+        back[c] -= 1;
+        let level = &self.levels[field];
+        0.5 * (self.at(level, cc) + self.at(level, back))
+    }
+
     /// Distance (cells, in [`THETA_MIN`], 1]) from the face of component `c` of cell `cc`
     /// (the face between cc − e_c and cc) to the surface along neighbour slot `d` (2t: −e_t,
     /// 2t + 1: +e_t), or `None` when the level has no crossing there.

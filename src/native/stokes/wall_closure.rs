@@ -57,6 +57,13 @@
 //! of the smooth surface, not of the staircase: Zick & Homsy within 1 % at 24 and 40 voxels per
 //! cell and circular tubes of radius 2–6 voxels within 3 % at one cell per voxel (tests).
 //!
+//! Adding one plane gap per transverse direction is exact for slits but not for a throat closed
+//! in both: there every *section* (the faces of one slice a wall closes within a few cells)
+//! has its wall coefficients scaled by one factor that gives it the flux of its own
+//! cross-section, solved on a fine 2D grid (`section.rs`). Image throats of 1–4 voxels then
+//! come within about 1 % of their refined surface at one cell per voxel (they were +4.8 to
+//! +188 %).
+//!
 //! Ends of a run on a symmetry side (or the inlet/outlet planes, where the tangential velocity is
 //! odd) are mirrors: the rectangle continues across them. Runs longer than `MAX_RUN` are taken as
 //! `MAX_RUN` long, with the face at its distance from the nearer end (the factor of a gap that

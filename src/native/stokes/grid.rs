@@ -389,6 +389,12 @@ impl Grid {
             let q = at(p.map(|v| v as usize));
             (q != NONE).then_some(q as usize)
         };
+        let painted = |p: [isize; 3]| -> bool {
+            let inside = (0..3).all(|t| p[t] >= 0 && p[t] < dims[t] as isize);
+            inside
+                && !mask.pore[linear(dims, p[0] as usize, p[1] as usize, p[2] as usize)]
+                && surface.as_ref().is_some_and(|s| s.level_at_voxel(p) > 0.5)
+        };
         let closure = Closure {
             nbr: &nbr,
             m: &m,
@@ -396,6 +402,7 @@ impl Grid {
             surface: surface.as_ref(),
             coord: &cell_coord,
             cell_at: &cell_at,
+            painted: &painted,
         };
         let mut wall_extra = match params.wall_closure {
             WallClosure::Linear => closure.linear(),
@@ -446,6 +453,9 @@ struct Closure<'a> {
     coord: &'a dyn Fn(usize) -> [usize; 3],
     /// The cell at image coordinates (of the extended grid; `None` outside it or in the solid).
     cell_at: &'a dyn Fn([isize; 3]) -> Option<usize>,
+    /// Whether the voxel at image coordinates is solid in the mask where the surface says pore
+    /// (a retained particle painted into it): the surface's cross-section is not the flow's there.
+    painted: &'a dyn Fn([isize; 3]) -> bool,
 }
 
 impl Closure<'_> {
@@ -705,31 +715,40 @@ impl Closure<'_> {
             }
             let nodes = [hi[0] - lo[0] + 5, hi[1] - lo[1] + 5];
             let slice = coords[0][c] as isize;
+            // image coordinates of node (a, b): the box of the faces and 2 voxels around it
+            let node = |a: usize, b: usize| {
+                let mut cc = [0isize; 3];
+                cc[c] = slice;
+                cc[t1] = lo[0] as isize - 2 + a as isize;
+                cc[t2] = lo[1] as isize - 2 + b as isize;
+                cc
+            };
             let levels = (0..surface.fields())
                 .map(|field| {
                     let mut v = Vec::with_capacity(nodes[0] * nodes[1]);
                     for a in 0..nodes[0] {
                         for b in 0..nodes[1] {
-                            let mut cc = [0isize; 3];
-                            cc[c] = slice;
-                            cc[t1] = lo[0] as isize - 2 + a as isize;
-                            cc[t2] = lo[1] as isize - 2 + b as isize;
-                            v.push(surface.face_level(field, cc, c));
+                            v.push(surface.face_level(field, node(a, b), c));
                         }
                     }
                     v
                 })
                 .collect();
             let mut other_faces = vec![false; nodes[0] * nodes[1]];
+            let mut painted = false;
             for a in 0..nodes[0] {
                 for b in 0..nodes[1] {
-                    let mut cc = [0isize; 3];
-                    cc[c] = slice;
-                    cc[t1] = lo[0] as isize - 2 + a as isize;
-                    cc[t2] = lo[1] as isize - 2 + b as isize;
+                    let cc = node(a, b);
                     other_faces[a * nodes[1] + b] =
                         (self.cell_at)(cc).is_some_and(|q| face(q as u32) && !members.contains(&q));
+                    let mut back = cc;
+                    back[c] -= 1;
+                    painted |= (self.painted)(cc) || (self.painted)(back);
                 }
+            }
+            if painted {
+                // a clogged voxel in the box: the level there is still the clean rock's
+                continue;
             }
             let section = Section {
                 nodes,

@@ -12,21 +12,26 @@
 //! time lattice Boltzmann scheme is a pseudo-time iteration whose number of steps to a 10⁻⁶
 //! flow-rate plateau grows like (size)², with 19 f64 populations (×2) per voxel of traffic.
 //!
-//! **The geometry is the voxel staircase**, the segmented image as it is: the solution
-//! converges, as the flow grid is refined (`flow.refine`), to the k of the staircase, the same
-//! limit OpenFOAM's voxel route reaches and the geometry `inspect`'s percolation diameter
-//! measures. It is not the k of a smoothed surface: on a sphere array the staircase sphere is
-//! more resistive than the sphere (about −274/N % for N voxels per cell, BENCHMARKS.md).
+//! **The geometry is the mask's surface.** With `flow.surface: smoothed` (the default) the
+//! mask carries level fields whose trilinear ½-level set is the pore wall
+//! (`image::smooth::smoothed_surface`), and the solution converges, as the flow grid is refined
+//! (`flow.refine`), to the k of that surface; with `flow.surface: staircase` to the k of the
+//! voxel staircase, the limit OpenFOAM's voxel route reaches on the same voxels. The two differ
+//! in k far more than in pore volume: on a sphere array the staircase sphere is more resistive
+//! than the sphere (about −274/N % for N voxels per cell), on Berea 40³ by 24 %
+//! (BENCHMARKS.md).
 //!
 //! **No-slip** enters the viscous rows of the face velocities next to a wall, with one of two
 //! closures (`WallClosure`). `Linear`: the standard ghost value, the mirrored −u for a wall half
 //! a voxel away (twice the diagonal weight) and u = 0 one voxel away at a neighbour that is a
 //! fluid|solid face; second order for resolved boundary layers but far too conductive in throats
 //! 1–4 voxels across (a 2-voxel duct +78 %, Berea at 5.345 µm +31 % at one cell per voxel).
-//! `LocalDuct` (the default, `wall_closure.rs`): the wall coefficients that make each face's
-//! momentum balance exact for the Poiseuille flow of its local rectangular gap; plane channels
-//! and ducts are exact at any width, and the Berea 40³ sub-volume is within +3 % of the
-//! refined staircase at one cell per voxel. Both change only the operator's diagonal.
+//! `LocalDuct` (the default, `wall_closure.rs`): on the staircase, the wall coefficients that
+//! make each face's momentum balance exact for the Poiseuille flow of its local rectangular
+//! gap (plane channels and ducts exact at any width); on a surface, the exact plane-gap
+//! coefficient of each wall link at the surface's sub-voxel position, and in throats closed in
+//! both transverse directions one factor per cross-section from a fine 2D solve of it
+//! (`section.rs`). Both closures change only the operator's diagonal.
 //!
 //! **Memory** (per fluid voxel, Berea crop): index 32 B (6 neighbour u32, one u32 of face flags
 //! and packed viscous diagonals, the image index), solution 32 B (f64 u, v, w, p), MINRES 80 B

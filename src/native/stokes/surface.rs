@@ -55,6 +55,15 @@ impl<'a> SurfaceLinks<'a> {
         self.levels.len()
     }
 
+    /// Largest level at voxel `p` (wrapped or mirrored as in `at`): above ½ where the surface
+    /// puts the voxel centre in the pore.
+    pub fn level_at_voxel(&self, p: [isize; 3]) -> f64 {
+        self.levels
+            .iter()
+            .map(|l| self.at(l, p))
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
     /// Level field `field` in the plane of the `c`-faces of cells `cc` (the face between
     /// cc − e_c and cc): the mean of its two voxels, as [`SurfaceLinks::theta`] reads it.
     /// `cc` may lie outside the box (wrapped or mirrored as in `at`).

@@ -723,17 +723,26 @@ impl Closure<'_> {
                 cc[t2] = lo[1] as isize - 2 + b as isize;
                 cc
             };
-            let levels = (0..surface.fields())
-                .map(|field| {
-                    let mut v = Vec::with_capacity(nodes[0] * nodes[1]);
-                    for a in 0..nodes[0] {
-                        for b in 0..nodes[1] {
-                            v.push(surface.face_level(field, node(a, b), c));
+            let sample = |level: &dyn Fn(usize, [isize; 3]) -> f64| -> Vec<Vec<f64>> {
+                (0..surface.fields())
+                    .map(|field| {
+                        let mut v = Vec::with_capacity(nodes[0] * nodes[1]);
+                        for a in 0..nodes[0] {
+                            for b in 0..nodes[1] {
+                                v.push(level(field, node(a, b)));
+                            }
                         }
-                    }
-                    v
+                        v
+                    })
+                    .collect()
+            };
+            let levels = sample(&|field, cc| surface.face_level(field, cc, c));
+            let ends = [1isize, 0].map(|back| {
+                sample(&|field, mut cc| {
+                    cc[c] -= back;
+                    surface.voxel_level(field, cc)
                 })
-                .collect();
+            });
             let mut other_faces = vec![false; nodes[0] * nodes[1]];
             let mut painted = false;
             for a in 0..nodes[0] {
@@ -753,6 +762,7 @@ impl Closure<'_> {
             let section = Section {
                 nodes,
                 levels,
+                ends,
                 other_faces,
                 faces: coords
                     .iter()

@@ -210,7 +210,9 @@ fn narrow_surface_throats() {
 /// Tubes and square ducts as a segmented image shows them (the voxels whose centres are
 /// inside), on the pipeline's surface of that image (`smoothed_surface`, σ = 0.45): at one
 /// cell per voxel within 2 % of the same surface refined 7× and 9× (Richardson, order 2), where
-/// the sections are wider than `MAX_SPAN` and no calibration acts. Before the sections were
+/// the sections are wider than `MAX_SPAN` and no calibration acts; oblique slits (voxels that
+/// touch only along their edges, each its own throat on the surface, or a two-voxel staircase)
+/// likewise (+0.6 / +0.03 %). Before the sections were
 /// calibrated (`section.rs`) refine 1 was +188 / +32 / +14 / +7.7 % on squares of 1 / 2 / 3 /
 /// 4 voxels and +4.8 / +3.3 % on tubes of radius 2 / 3 (against refine 3 and 5).
 #[test]
@@ -244,5 +246,53 @@ fn voxel_throats_against_their_refined_surface() {
             (2..2 + s).contains(&j) && (2..2 + s).contains(&k)
         });
         check(format!("voxel square {s}"), mask);
+    }
+    // oblique slits: voxels that touch only along their edges (one and two voxels thick)
+    for (len, thick) in [(4usize, 1usize), (5, 1), (4, 2)] {
+        let mask = mask_from([1, len + 5, len + 5], 1.0, |_, j, k| {
+            (2..2 + len).contains(&j) && (0..thick).any(|t| k == j + t)
+        });
+        check(format!("voxel diagonal slit {len} x {thick}"), mask);
+    }
+}
+
+/// Square throats of 1–3 voxels, 2 voxels long, that open into a pore body 2 voxels long (the
+/// mouth, where a face plane's cross-section reaches into the body on one side), on the
+/// pipeline's surface of the voxels, at one cell per voxel against the same surface refined 5×
+/// and 7× (Richardson, order 2). With the mouth's two halves in series (`Section::fine_flux`)
+/// the throats of 2 and 3 voxels are +0.5 / +5.9 % (the mouth uncalibrated: +15.0 / +11.7 %;
+/// its through-flow cross-section alone: −18 / −13 %). The 1-voxel throat is +17.6 % either
+/// way: its section is calibrated, and what is left is the jet's expansion into the body,
+/// which one cell per voxel does not resolve (not a cross-section effect; reported, not
+/// asserted).
+#[test]
+fn throat_mouths_against_their_refined_surface() {
+    use crate::image::smooth::smoothed_surface;
+    let q = |mask: &PoreMask, refine: usize| {
+        let fine = smoothed_surface(mask, refine, 0.45);
+        conductance(&fine, WallClosure::LocalDuct)
+    };
+    for s in [1usize, 2, 3] {
+        let n = s + 6;
+        let mask = mask_from([4, n, n], 1.0, |i, j, k| {
+            let throat = (3..3 + s).contains(&j) && (3..3 + s).contains(&k);
+            let body = (1..n - 1).contains(&j) && (1..n - 1).contains(&k);
+            if i < 2 {
+                throat
+            } else {
+                body
+            }
+        });
+        let (q1, q5, q7) = (q(&mask, 1), q(&mask, 5), q(&mask, 7));
+        let limit = q7 + (q7 - q5) * 25.0 / 24.0;
+        let err = q1 / limit - 1.0;
+        eprintln!(
+            "throat {s} into a body: refine 1 {err:+.4}, 5 {:+.4}, 7 {:+.4} against the limit",
+            q5 / limit - 1.0,
+            q7 / limit - 1.0
+        );
+        if s > 1 {
+            assert!(err.abs() < 0.08, "throat {s}: {err}");
+        }
     }
 }

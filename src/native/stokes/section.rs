@@ -19,7 +19,9 @@
 //!
 //! 1. the fully developed flow −Δ₂u = G/μ of the surface's own cross-section at that face plane
 //!    (the same level fields, averaged over the face's two voxels and interpolated bilinearly,
-//!    whose ½-level set the closure's wall distances come from) is solved on a fine 2D grid of
+//!    whose ½-level set the closure's wall distances come from; at a throat's mouth, where
+//!    that plane opens into a pore body, the two halves of the faces' control volume in
+//!    series, see [`Section::fine_flux`]) is solved on a fine 2D grid of
 //!    R × R sub-cells per voxel ([`subcells`]: R odd, 5–15), with Shortley & Weller's
 //!    unequal-arm differences at the sub-cell wall positions (second order in the sub-cell size;
 //!    Shortley & Weller 1938), giving the section's exact flux Q* to O(R⁻²);
@@ -61,6 +63,11 @@ pub(crate) struct Section {
     /// The level fields at the nodes, `levels[field][a * nodes[1] + b]`, averaged over the two
     /// voxels on either side of the face plane; the pore is where their largest exceeds ½.
     pub levels: Vec<Vec<f64>>,
+    /// The level fields at the nodes in the planes of the two voxels' centres (the back one,
+    /// of the voxel at −e_c, first): where the face plane's cross-section is not confined, the
+    /// cross-sections of the two halves of the faces' control volume (see
+    /// [`Section::fine_flux`]).
+    pub ends: [Vec<Vec<f64>>; 2],
     /// Node coordinates of each face of the section.
     pub faces: Vec<[usize; 2]>,
     /// Nodes that are faces of the same component but not of this section (another section's
@@ -83,7 +90,13 @@ pub(crate) fn subcells(cells: usize) -> usize {
     }
 }
 
-impl Section {
+/// One set of level fields of a section's nodes (the face plane's or a voxel centre plane's).
+struct Plane<'a> {
+    nodes: [usize; 2],
+    levels: &'a [Vec<f64>],
+}
+
+impl Plane<'_> {
     /// Level field `f` at node coordinates (x, y), bilinear between the nodes.
     fn field(&self, f: usize, x: f64, y: f64) -> f64 {
         let [na, nb] = self.nodes;
@@ -118,12 +131,26 @@ impl Section {
             theta.max(THETA_MIN_FINE)
         }
     }
+}
 
+impl Section {
     /// The flux Q* = ∫ u dA of −Δ₂u = 1 (voxel units) over the section's own cross-section, or
-    /// `None` when that cross-section is not the section's: it reaches the border of the box or
-    /// another section's face, or a face's centre is not in the pore. The cross-section may
-    /// reach into voxels that have no face unknown (a face plane the surface opens where one of
-    /// its two voxels is solid): the section's faces then carry that flux too.
+    /// `None` when it has none.
+    ///
+    /// The cross-section is the face plane's when that is confined: it stays within the box,
+    /// reaches no other section's face and holds every face's centre. It may reach into voxels
+    /// that have no face unknown (a face plane the surface opens where one of its two voxels
+    /// is solid): the section's faces then carry that flux too.
+    ///
+    /// Where the face plane's cross-section is not confined, the faces' control volume (from
+    /// one voxel centre to the next along c) is taken as two halves in series, each with the
+    /// cross-section of its voxel's centre plane: Q* = 2 / (1/Q_back + 1/Q_front), the
+    /// lubrication approximation of a duct whose section changes along it (the resistances of
+    /// its lengths add). A half that is not confined either is a pore body, whose resistance
+    /// is taken as nil: Q* = 2 Q of the other half. That is a throat's mouth, where the face
+    /// plane opens into the body on one side; without it, a square throat of 2 or 3 voxels
+    /// opening into a pore body came out +15 / +12 % at one cell per voxel (now +0.5 / +5.9 %;
+    /// `narrow_tests::throat_mouths_against_their_refined_surface`).
     pub fn fine_flux(&self) -> Option<f64> {
         let [na, nb] = self.nodes;
         self.fine_flux_with(subcells(na.max(nb) - 2))
@@ -131,6 +158,24 @@ impl Section {
 
     /// [`Section::fine_flux`] on `r` × `r` sub-cells per voxel (`r` odd).
     fn fine_flux_with(&self, r: usize) -> Option<f64> {
+        let plane = |levels| Plane {
+            nodes: self.nodes,
+            levels,
+        };
+        if let Some(q) = self.plane_flux(&plane(&self.levels), r) {
+            return Some(q);
+        }
+        let halves = self.ends.each_ref().map(|l| self.plane_flux(&plane(l), r));
+        match halves {
+            [Some(a), Some(b)] => Some(2.0 / (1.0 / a + 1.0 / b)),
+            [Some(a), None] | [None, Some(a)] => Some(2.0 * a),
+            [None, None] => None,
+        }
+    }
+
+    /// The flux of the cross-section of `plane` on `r` × `r` sub-cells per voxel, `None` when
+    /// it is not confined.
+    fn plane_flux(&self, plane: &Plane, r: usize) -> Option<f64> {
         let [na, nb] = self.nodes;
         let h = (r - 1) / 2;
         // sub-cells of voxels 1 ..= n − 2 (the faces' box and a margin of one voxel)
@@ -156,7 +201,7 @@ impl Section {
         for &[a, b] in &self.faces {
             let (p, q) = ((a - 1) * r + h, (b - 1) * r + h);
             let c = centre(p, q);
-            if self.level(c[0], c[1]) <= 0.5 {
+            if plane.level(c[0], c[1]) <= 0.5 {
                 return None;
             }
             stack.push((p, q));
@@ -178,7 +223,7 @@ impl Section {
                 let (np, nq) = ((p as isize + dp) as usize, (q as isize + dq) as usize);
                 if index[np * fb + nq] == OUT {
                     let c = centre(np, nq);
-                    if self.level(c[0], c[1]) > 0.5 {
+                    if plane.level(c[0], c[1]) > 0.5 {
                         stack.push((np, nq));
                     }
                 }
@@ -207,7 +252,7 @@ impl Section {
                     };
                     let j = index[np * fb + nq];
                     if j == OUT {
-                        arms[side] = self.crossing(c, centre(np, nq));
+                        arms[side] = plane.crossing(c, centre(np, nq));
                     } else {
                         nbrs[side] = j;
                     }
@@ -407,7 +452,8 @@ mod tests {
             .collect();
         Section {
             nodes: [n, n],
-            levels: vec![level],
+            levels: vec![level.clone()],
+            ends: [vec![level.clone()], vec![level]],
             faces,
             other_faces: vec![false; n * n],
             coeff,

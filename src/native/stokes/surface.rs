@@ -74,6 +74,11 @@ impl<'a> SurfaceLinks<'a> {
         0.5 * (self.at(level, cc) + self.at(level, back))
     }
 
+    /// Level field `field` at voxel `p` (wrapped or mirrored as in `at`).
+    pub fn voxel_level(&self, field: usize, p: [isize; 3]) -> f64 {
+        self.at(&self.levels[field], p)
+    }
+
     /// Distance (cells, in [`THETA_MIN`], 1]) from the face of component `c` of cell `cc`
     /// (the face between cc − e_c and cc) to the surface along neighbour slot `d` (2t: −e_t,
     /// 2t + 1: +e_t), or `None` when the level has no crossing there.

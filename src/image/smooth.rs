@@ -84,8 +84,61 @@ pub fn gaussian(values: &[f64], dims: [usize; 3], sigma: f64) -> Vec<f64> {
 /// is not the flow's and whose percolation diameter is 9 % larger on the Berea 40³ sub-volume).
 pub const SURFACE_SMOOTHING_VOXELS: f64 = 0.45;
 
+/// Where coordinate `x` (image voxels from the box's corner; voxel centres at i + ½) lies
+/// between the voxel centres along an axis of `n` voxels: the lower centre i0 and the weight of
+/// the upper one, clamped to the outermost centres (an axis one voxel long is constant).
+fn axis_weight(n: usize, x: f64) -> (usize, f64) {
+    if n < 2 {
+        return (0, 0.0);
+    }
+    let g = (x - 0.5).clamp(0.0, (n - 1) as f64);
+    let i0 = (g.floor() as usize).min(n - 2);
+    (i0, g - i0 as f64)
+}
+
+/// The trilinear interpolation of a voxel field at one point: the lower corner of the cell of
+/// voxel centres holding it and the weights along each axis ([`axis_weight`]).
+#[derive(Clone, Copy)]
+struct Trilinear {
+    i0: [usize; 3],
+    f: [f64; 3],
+    /// 1 along axes of more than one voxel, else 0 (the upper corner is the lower one).
+    step: [usize; 3],
+}
+
+impl Trilinear {
+    fn new(d: Dims, axes: [(usize, f64); 3]) -> Self {
+        Trilinear {
+            i0: axes.map(|(i, _)| i),
+            f: axes.map(|(_, f)| f),
+            step: d.map(|n| usize::from(n > 1)),
+        }
+    }
+
+    /// `field` (by linear index of a `d` grid) at the point: along x, then y, then z.
+    fn of(&self, d: Dims, field: impl Fn(usize) -> f64) -> f64 {
+        let (i0, s, [fx, fy, fz]) = (self.i0, self.step, self.f);
+        let at = |di: usize, dj: usize, dk: usize| {
+            field(linear(
+                d,
+                i0[0] + di * s[0],
+                i0[1] + dj * s[1],
+                i0[2] + dk * s[2],
+            ))
+        };
+        let x0 = at(0, 0, 0) + (at(1, 0, 0) - at(0, 0, 0)) * fx;
+        let x1 = at(0, 1, 0) + (at(1, 1, 0) - at(0, 1, 0)) * fx;
+        let x2 = at(0, 0, 1) + (at(1, 0, 1) - at(0, 0, 1)) * fx;
+        let x3 = at(0, 1, 1) + (at(1, 1, 1) - at(0, 1, 1)) * fx;
+        let y0 = x0 + (x1 - x0) * fy;
+        let y1 = x2 + (x3 - x2) * fy;
+        y0 + (y1 - y0) * fz
+    }
+}
+
 /// The smoothed pore indicator of `mask` (σ = `sigma` image voxels, mirrored at the box faces)
-/// interpolated trilinearly to the voxel centres of a grid `refine` times finer, mapped by `f`.
+/// and the unsmoothed one, interpolated trilinearly to the voxel centres of a grid `refine`
+/// times finer, mapped by `f(smoothed, unsmoothed)`.
 fn refined_level<T: Send>(
     mask: &PoreMask,
     refine: usize,
@@ -99,45 +152,20 @@ fn refined_level<T: Send>(
     drop(indicator);
     let binary = |l: usize| f64::from(u8::from(mask.pore[l]));
     let fine: Dims = [d[0] * r, d[1] * r, d[2] * r];
-    // Per axis: for fine index i, the coarse cell i0 (between centres i0, i0 + 1) and weight.
     let weights: Vec<Vec<(usize, f64)>> = (0..3)
         .map(|a| {
             (0..fine[a])
-                .map(|i| {
-                    let g = ((i as f64 + 0.5) / r as f64 - 0.5).clamp(0.0, (d[a] - 1) as f64);
-                    let i0 = (g.floor() as usize).min(d[a].saturating_sub(2));
-                    (i0, if d[a] < 2 { 0.0 } else { g - i0 as f64 })
-                })
+                .map(|i| axis_weight(d[a], (i as f64 + 0.5) / r as f64))
                 .collect()
         })
         .collect();
-    let step = |a: usize| usize::from(d[a] > 1);
     let mut out: Vec<T> = Vec::with_capacity(volume(fine));
     out.par_extend((0..fine[2]).into_par_iter().flat_map_iter(|k| {
-        let (k0, fz) = weights[2][k];
         let (weights, smooth, binary, f) = (&weights, &smooth, &binary, &f);
         (0..fine[1] * fine[0]).map(move |n| {
             let (i, j) = (n % fine[0], n / fine[0]);
-            let (j0, fy) = weights[1][j];
-            let (i0, fx) = weights[0][i];
-            let trilinear = |field: &dyn Fn(usize) -> f64| {
-                let at = |di: usize, dj: usize, dk: usize| {
-                    field(linear(
-                        d,
-                        i0 + di * step(0),
-                        j0 + dj * step(1),
-                        k0 + dk * step(2),
-                    ))
-                };
-                let x0 = at(0, 0, 0) + (at(1, 0, 0) - at(0, 0, 0)) * fx;
-                let x1 = at(0, 1, 0) + (at(1, 1, 0) - at(0, 1, 0)) * fx;
-                let x2 = at(0, 0, 1) + (at(1, 0, 1) - at(0, 0, 1)) * fx;
-                let x3 = at(0, 1, 1) + (at(1, 1, 1) - at(0, 1, 1)) * fx;
-                let y0 = x0 + (x1 - x0) * fy;
-                let y1 = x2 + (x3 - x2) * fy;
-                y0 + (y1 - y0) * fz
-            };
-            f(trilinear(&|l| smooth[l]), trilinear(binary))
+            let t = Trilinear::new(d, [weights[0][i], weights[1][j], weights[2][k]]);
+            f(t.of(d, |l| smooth[l]), t.of(d, binary))
         })
     }));
     (fine, out)
@@ -166,39 +194,9 @@ impl<'a> SurfaceLevel<'a> {
     /// i + ½). Above ½ in the pore.
     pub fn at(&self, x: [f64; 3]) -> f64 {
         let d = self.mask.dims;
-        let mut i0 = [0usize; 3];
-        let mut f = [0.0f64; 3];
-        let mut step = [0usize; 3];
-        for a in 0..3 {
-            if d[a] < 2 {
-                continue;
-            }
-            let g = (x[a] - 0.5).clamp(0.0, (d[a] - 1) as f64);
-            let i = (g.floor() as usize).min(d[a] - 2);
-            i0[a] = i;
-            f[a] = g - i as f64;
-            step[a] = 1;
-        }
-        let pore = &self.mask.pore;
-        let (mut smooth, mut binary) = (0.0, 0.0);
-        for corner in 0..8 {
-            let o = [corner & 1, (corner >> 1) & 1, corner >> 2];
-            let mut w = 1.0;
-            for a in 0..3 {
-                w *= if o[a] == 1 { f[a] } else { 1.0 - f[a] };
-            }
-            if w == 0.0 {
-                continue;
-            }
-            let l = linear(
-                d,
-                i0[0] + o[0] * step[0],
-                i0[1] + o[1] * step[1],
-                i0[2] + o[2] * step[2],
-            );
-            smooth += w * f64::from(self.smooth[l]);
-            binary += w * f64::from(u8::from(pore[l]));
-        }
+        let t = Trilinear::new(d, [0, 1, 2].map(|a| axis_weight(d[a], x[a])));
+        let smooth = t.of(d, |l| f64::from(self.smooth[l]));
+        let binary = t.of(d, |l| f64::from(u8::from(self.mask.pore[l])));
         smooth.max(binary)
     }
 }

@@ -217,20 +217,8 @@ fn narrow_surface_throats() {
 /// 4 voxels and +4.8 / +3.3 % on tubes of radius 2 / 3 (against refine 3 and 5).
 #[test]
 fn voxel_throats_against_their_refined_surface() {
-    use crate::image::smooth::smoothed_surface;
-    let q = |mask: &PoreMask, refine: usize| {
-        let fine = smoothed_surface(mask, refine, 0.45);
-        conductance(&fine, WallClosure::LocalDuct)
-    };
     let check = |name: String, mask: PoreMask| {
-        let (q1, q7, q9) = (q(&mask, 1), q(&mask, 7), q(&mask, 9));
-        let limit = q9 + (q9 - q7) * 49.0 / 32.0;
-        let err = q1 / limit - 1.0;
-        eprintln!(
-            "{name}: refine 1 {err:+.4}, 7 {:+.4}, 9 {:+.4} against the limit",
-            q7 / limit - 1.0,
-            q9 / limit - 1.0
-        );
+        let err = against_refined_surface(&name, &mask, [7, 9]);
         assert!(err.abs() < 0.02, "{name}: {err}");
     };
     for r in [2.0f64, 2.5, 3.0] {
@@ -267,11 +255,6 @@ fn voxel_throats_against_their_refined_surface() {
 /// asserted).
 #[test]
 fn throat_mouths_against_their_refined_surface() {
-    use crate::image::smooth::smoothed_surface;
-    let q = |mask: &PoreMask, refine: usize| {
-        let fine = smoothed_surface(mask, refine, 0.45);
-        conductance(&fine, WallClosure::LocalDuct)
-    };
     for s in [1usize, 2, 3] {
         let n = s + 6;
         let mask = mask_from([4, n, n], 1.0, |i, j, k| {
@@ -283,16 +266,31 @@ fn throat_mouths_against_their_refined_surface() {
                 body
             }
         });
-        let (q1, q5, q7) = (q(&mask, 1), q(&mask, 5), q(&mask, 7));
-        let limit = q7 + (q7 - q5) * 25.0 / 24.0;
-        let err = q1 / limit - 1.0;
-        eprintln!(
-            "throat {s} into a body: refine 1 {err:+.4}, 5 {:+.4}, 7 {:+.4} against the limit",
-            q5 / limit - 1.0,
-            q7 / limit - 1.0
-        );
+        let err = against_refined_surface(&format!("throat {s} into a body"), &mask, [5, 7]);
         if s > 1 {
             assert!(err.abs() < 0.08, "throat {s}: {err}");
         }
     }
+}
+
+/// Relative error of the conductance of `mask`'s pipeline surface (`smoothed_surface`,
+/// σ = 0.45) at one cell per voxel against the same surface at the two `refines` (a < b),
+/// extrapolated with order 2: limit = q_b + (q_b − q_a) a² / (b² − a²). Prints all three.
+fn against_refined_surface(name: &str, mask: &PoreMask, refines: [usize; 2]) -> f64 {
+    use crate::image::smooth::smoothed_surface;
+    let q = |refine: usize| {
+        let fine = smoothed_surface(mask, refine, 0.45);
+        conductance(&fine, WallClosure::LocalDuct)
+    };
+    let [a, b] = refines;
+    let (q1, qa, qb) = (q(1), q(a), q(b));
+    let (a2, b2) = ((a * a) as f64, (b * b) as f64);
+    let limit = qb + (qb - qa) * a2 / (b2 - a2);
+    let err = q1 / limit - 1.0;
+    eprintln!(
+        "{name}: refine 1 {err:+.4}, {a} {:+.4}, {b} {:+.4} against the limit",
+        qa / limit - 1.0,
+        qb / limit - 1.0
+    );
+    err
 }

@@ -723,25 +723,21 @@ impl Closure<'_> {
                 cc[t2] = lo[1] as isize - 2 + b as isize;
                 cc
             };
-            let sample = |level: &dyn Fn(usize, [isize; 3]) -> f64| -> Vec<Vec<f64>> {
+            // the level fields at the centres of the faces' back and front voxels
+            let ends = [1isize, 0].map(|back| {
                 (0..surface.fields())
                     .map(|field| {
                         let mut v = Vec::with_capacity(nodes[0] * nodes[1]);
                         for a in 0..nodes[0] {
                             for b in 0..nodes[1] {
-                                v.push(level(field, node(a, b)));
+                                let mut cc = node(a, b);
+                                cc[c] -= back;
+                                v.push(surface.voxel_level(field, cc));
                             }
                         }
                         v
                     })
                     .collect()
-            };
-            let levels = sample(&|field, cc| surface.face_level(field, cc, c));
-            let ends = [1isize, 0].map(|back| {
-                sample(&|field, mut cc| {
-                    cc[c] -= back;
-                    surface.voxel_level(field, cc)
-                })
             });
             let mut other_faces = vec![false; nodes[0] * nodes[1]];
             let mut painted = false;
@@ -761,7 +757,6 @@ impl Closure<'_> {
             }
             let section = Section {
                 nodes,
-                levels,
                 ends,
                 other_faces,
                 faces: coords

@@ -60,13 +60,12 @@ pub(crate) struct Section {
     /// Nodes of the samples along the two transverse directions; node (a, b) is voxel centre
     /// (a, b) of the section's box, whose faces lie at least 2 nodes from its border.
     pub nodes: [usize; 2],
-    /// The level fields at the nodes, `levels[field][a * nodes[1] + b]`, averaged over the two
-    /// voxels on either side of the face plane; the pore is where their largest exceeds ½.
-    pub levels: Vec<Vec<f64>>,
-    /// The level fields at the nodes in the planes of the two voxels' centres (the back one,
-    /// of the voxel at −e_c, first): where the face plane's cross-section is not confined, the
-    /// cross-sections of the two halves of the faces' control volume (see
-    /// [`Section::fine_flux`]).
+    /// The level fields at the nodes in the planes of the faces' two voxels' centres,
+    /// `ends[side][field][a * nodes[1] + b]`, the back one (the voxel at −e_c) first; the pore
+    /// is where their largest exceeds ½. The face plane's levels are their mean (trilinear
+    /// along c, as [`super::surface::SurfaceLinks::theta`] reads them); where that plane's
+    /// cross-section is not confined, each is the cross-section of one half of the faces'
+    /// control volume (see [`Section::fine_flux`]).
     pub ends: [Vec<Vec<f64>>; 2],
     /// Node coordinates of each face of the section.
     pub faces: Vec<[usize; 2]>,
@@ -162,7 +161,13 @@ impl Section {
             nodes: self.nodes,
             levels,
         };
-        if let Some(q) = self.plane_flux(&plane(&self.levels), r) {
+        let [back, front] = &self.ends;
+        let face: Vec<Vec<f64>> = back
+            .iter()
+            .zip(front)
+            .map(|(b, f)| b.iter().zip(f).map(|(b, f)| 0.5 * (f + b)).collect())
+            .collect();
+        if let Some(q) = self.plane_flux(&plane(&face), r) {
             return Some(q);
         }
         let halves = self.ends.each_ref().map(|l| self.plane_flux(&plane(l), r));
@@ -452,7 +457,6 @@ mod tests {
             .collect();
         Section {
             nodes: [n, n],
-            levels: vec![level.clone()],
             ends: [vec![level.clone()], vec![level]],
             faces,
             other_faces: vec![false; n * n],
@@ -500,6 +504,29 @@ mod tests {
         let fine = s.fine_flux().unwrap();
         assert!((q / fine - 1.0).abs() < 1e-9, "{q} vs {fine}");
         assert!(scale > S_MIN && scale < S_MAX, "{scale}");
+    }
+
+    /// A throat's mouth: the back voxel plane a tube, the front one all pore (the body), so the
+    /// face plane's cross-section (their mean) reaches the border of the box; the section then
+    /// carries twice the tube's flux (half the control volume in the tube, the body's half
+    /// without resistance).
+    #[test]
+    fn a_mouth_carries_twice_its_throat_half() {
+        let c = 4.0;
+        let tube = section(9, |x, y| 1.5 - ((x - c).powi(2) + (y - c).powi(2)).sqrt());
+        let throat = tube.fine_flux().expect("a straight tube is confined");
+        let mut mouth = section(9, |x, y| 1.5 - ((x - c).powi(2) + (y - c).powi(2)).sqrt());
+        mouth.ends[1] = vec![vec![1.0; 81]];
+        let q = mouth.fine_flux().expect("the mouth's halves");
+        assert_eq!(q, 2.0 * throat);
+        // the face plane alone is not confined: the rule above is what gave q
+        let face: Vec<Vec<f64>> = vec![mouth.ends[0][0].iter().map(|b| 0.5 * (1.0 + b)).collect()];
+        let plane = Plane {
+            nodes: mouth.nodes,
+            levels: &face,
+        };
+        let r = subcells(7);
+        assert_eq!(mouth.plane_flux(&plane, r), None);
     }
 
     /// A section whose pore reaches the border of its box is not confined.

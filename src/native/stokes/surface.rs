@@ -64,16 +64,6 @@ impl<'a> SurfaceLinks<'a> {
             .fold(f64::NEG_INFINITY, f64::max)
     }
 
-    /// Level field `field` in the plane of the `c`-faces of cells `cc` (the face between
-    /// cc − e_c and cc): the mean of its two voxels, as [`SurfaceLinks::theta`] reads it.
-    /// `cc` may lie outside the box (wrapped or mirrored as in `at`).
-    pub fn face_level(&self, field: usize, cc: [isize; 3], c: usize) -> f64 {
-        let mut back = cc;
-        back[c] -= 1;
-        let level = &self.levels[field];
-        0.5 * (self.at(level, cc) + self.at(level, back))
-    }
-
     /// Level field `field` at voxel `p` (wrapped or mirrored as in `at`).
     pub fn voxel_level(&self, field: usize, p: [isize; 3]) -> f64 {
         self.at(&self.levels[field], p)
